@@ -1,0 +1,79 @@
+# Course staff: this file is generated from solutions/vpg.py by tools/make_labs.py.
+# Edit the solution and regenerate; don't edit the lab by hand.
+"""Lab: the vanilla policy gradient (REINFORCE with a learned baseline) update rule.
+
+Complete the three functions below. The training loop
+(``spinup_lite/algos/vpg.py``) collects an epoch of experience, then calls
+``update_rule`` once per epoch.
+
+The policy gradient theorem gives
+
+    ∇θ J(θ) = E[ ∇θ log π_θ(a_t|s_t) A_t ],
+
+so the loss whose gradient is −∇θ J on a batch is
+
+    loss_pi = −mean_t( log π_θ(a_t|s_t) A_t ),
+
+where A_t comes from the learned baseline V (GAE-λ, already computed and
+normalised by the buffer). VPG takes one gradient step per batch: the data
+was collected by the current policy, and after one step it no longer is.
+
+What is logged each epoch (the columns of the table):
+    LossPi       the policy loss before the step
+    LossV        the value loss before the value steps
+    DeltaLossPi  the policy loss after the step minus before (negative: J went up)
+    DeltaLossV   the same for the value loss
+    KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), after the step
+    Entropy      mean entropy of the policy before the step
+
+(Spinning Up measures DeltaLossPi and KL before the step, so it always shows
+0 there; here they are measured after it, so they say how far the step went.)
+
+The batch ``data`` is a dict of float32 tensors (N steps in this process):
+    data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
+    data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
+    data['adv']   [N]  advantages, normalised to mean 0, std 1
+    data['logp']  [N]  log π_old(a_t|s_t), from when the action was taken
+    data['ret']   [N]  rewards-to-go, the critic's target
+
+The actor-critic ``ac``:
+    pi, logp = ac.pi(obs, act)   pi: a torch distribution; logp: [N]
+    pi.entropy()                 [N]
+    ac.v(obs)                    [N] value estimates
+"""
+
+from spinup_lite.mpi import mpi_avg_grads
+
+
+def loss_pi_fn(data, ac):
+    """The policy-gradient loss, and diagnostics.
+
+    Returns ``(loss_pi, pi_info)``: ``loss_pi`` a scalar tensor whose gradient
+    reaches the actor's parameters; ``pi_info`` a dict of floats with ``kl``
+    (approximate KL to the policy that collected the data) and ``ent`` (mean entropy).
+    """
+    obs, act, adv, logp_old = data["obs"], data["act"], data["adv"], data["logp"]
+    # TODO: write loss_pi_fn here (the docstring says what it does).
+    raise NotImplementedError("loss_pi_fn in labs/vpg.py is not written yet")
+    return loss_pi, pi_info
+
+
+def loss_v_fn(data, ac):
+    """The value loss: mean-squared error between ``ac.v(obs)`` and ``ret``. A scalar tensor."""
+    obs, ret = data["obs"], data["ret"]
+    # TODO: write loss_v_fn here (the docstring says what it does).
+    raise NotImplementedError("loss_v_fn in labs/vpg.py is not written yet")
+
+
+def update_rule(data, pi_optimizer, vf_optimizer, logger, ac, train_v_iters):
+    """One VPG update on the epoch's batch.
+
+    1. Record the losses before updating (LossPi, LossV, and the entropy).
+    2. One policy step: zero_grad, loss_pi_fn, backward, ``mpi_avg_grads(ac.pi)``, step.
+    3. ``train_v_iters`` value steps: zero_grad, loss_v_fn, backward,
+       ``mpi_avg_grads(ac.v)``, step.
+    4. ``logger.store(LossPi=..., LossV=..., KL=..., Entropy=...,
+       DeltaLossPi=..., DeltaLossV=...)`` with floats.
+    """
+    # TODO: write update_rule here (the docstring says what it does).
+    raise NotImplementedError("update_rule in labs/vpg.py is not written yet")

@@ -1,0 +1,143 @@
+"""Lab: the PPO-Clip update rule.
+
+Complete the three functions below. The training loop
+(``spinup_lite/algos/ppo.py``) collects an epoch of experience, then calls
+``update_rule`` once per epoch.
+
+The objective. For a batch of N steps collected with the old policy π_k,
+
+    r_t(θ) = π_θ(a_t|s_t) / π_k(a_t|s_t)                         (the ratio)
+    L(θ)   = mean_t  min( r_t(θ) A_t,  clip(r_t(θ), 1 − ε, 1 + ε) A_t )
+
+and PPO takes gradient *ascent* steps on L, so the loss to minimise is −L.
+The lab sheet writes the same thing in Spinning Up's simpler form,
+
+    L(θ) = mean_t  min( r_t(θ) A_t,  g(ε, A_t) ),
+    g(ε, A) = (1 + ε) A  if A ≥ 0,   (1 − ε) A  if A < 0.
+
+With A > 0 the objective grows as the action becomes more likely, until r
+reaches 1 + ε; with A < 0 it grows as the action becomes less likely, until r
+falls to 1 − ε. Past those points the gradient is zero, so one batch can't
+push the new policy far from the old one.
+
+Why exp(logp − logp_old)? The buffer stores log-probabilities, and
+π_θ/π_k = exp(ln π_θ − ln π_k). Subtracting logs and exponentiating once is
+more stable than dividing two tiny probabilities.
+
+What is logged each epoch (the columns of the table):
+    LossPi       the policy loss −L before this update
+    LossV        the value loss before this update
+    DeltaLossPi  LossPi after the last policy step minus before (negative: L went up)
+    DeltaLossV   the same for the value loss
+    KL           approximate KL(π_k ‖ π_θ) = mean(logp_old − logp), at the last policy step
+    Entropy      mean entropy of π_θ: how random the policy still is
+    ClipFrac     fraction of steps whose ratio lies outside [1 − ε, 1 + ε]
+    StopIter     index of the last policy step (train_pi_iters − 1 when there was no early stop)
+
+The batch ``data`` is a dict of float32 tensors (N steps in this process):
+    data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
+    data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
+    data['adv']   [N]  advantages, normalised to mean 0, std 1
+    data['logp']  [N]  log π_k(a_t|s_t), from when the action was taken
+    data['ret']   [N]  rewards-to-go, the critic's target
+
+The actor-critic ``ac``:
+    pi, logp = ac.pi(obs, act)   pi: a torch distribution; logp: [N]
+    pi.entropy()                 [N]
+    ac.v(obs)                    [N] value estimates
+"""
+
+import torch
+
+from spinup_lite.mpi import mpi_avg, mpi_avg_grads
+
+
+def loss_pi_fn(data, ac, clip_ratio):
+    """The PPO-Clip policy loss, and diagnostics.
+
+    Returns ``(loss_pi, pi_info)``: ``loss_pi`` a scalar tensor whose gradient
+    reaches the actor's parameters; ``pi_info`` a dict of floats with
+    ``kl`` (approximate KL), ``ent`` (mean entropy) and ``cf`` (clip fraction).
+
+    Hints: ``torch.exp`` for the ratio, ``torch.clamp(x, lo, hi)`` for the clip,
+    ``torch.min(a, b)`` for the elementwise minimum, ``.mean()`` over the batch,
+    and ``.item()`` to turn a 0-d tensor into a float for ``pi_info``.
+    """
+    obs, act, adv, logp_old = data["obs"], data["act"], data["adv"], data["logp"]
+    ### BEGIN SOLUTION
+    pi, logp = ac.pi(obs, act)
+    ratio = torch.exp(logp - logp_old)
+    clip_adv = torch.clamp(ratio, 1 - clip_ratio, 1 + clip_ratio) * adv
+    loss_pi = -(torch.min(ratio * adv, clip_adv)).mean()
+
+    # Diagnostics only: floats, outside the graph.
+    approx_kl = (logp_old - logp).mean().item()
+    ent = pi.entropy().mean().item()
+    clipped = ratio.gt(1 + clip_ratio) | ratio.lt(1 - clip_ratio)
+    clipfrac = clipped.float().mean().item()
+    pi_info = dict(kl=approx_kl, ent=ent, cf=clipfrac)
+    ### END SOLUTION
+    return loss_pi, pi_info
+
+
+def loss_v_fn(data, ac):
+    """The value loss: mean-squared error between ``ac.v(obs)`` and ``ret``. A scalar tensor."""
+    obs, ret = data["obs"], data["ret"]
+    ### BEGIN SOLUTION
+    return ((ac.v(obs) - ret) ** 2).mean()
+    ### END SOLUTION
+
+
+def update_rule(
+    data,
+    pi_optimizer,
+    vf_optimizer,
+    logger,
+    ac,
+    clip_ratio,
+    train_pi_iters,
+    train_v_iters,
+    target_kl,
+):
+    """One PPO update on the epoch's batch.
+
+    1. Record the losses before updating (LossPi, LossV).
+    2. Up to ``train_pi_iters`` policy steps: zero_grad, loss_pi_fn, backward,
+       ``mpi_avg_grads(ac.pi)``, step. Before each step, stop early once
+       ``mpi_avg(pi_info['kl']) > 1.5 * target_kl``: the new policy has moved far enough.
+    3. ``train_v_iters`` value steps in the same way, with ``mpi_avg_grads(ac.v)``.
+    4. ``logger.store(LossPi=..., LossV=..., KL=..., Entropy=..., ClipFrac=...,
+       DeltaLossPi=..., DeltaLossV=..., StopIter=...)`` with floats.
+    """
+    ### BEGIN SOLUTION
+    pi_l_old, pi_info_old = loss_pi_fn(data, ac, clip_ratio)
+    pi_l_old = pi_l_old.item()
+    v_l_old = loss_v_fn(data, ac).item()
+
+    for i in range(train_pi_iters):
+        pi_optimizer.zero_grad()
+        loss_pi, pi_info = loss_pi_fn(data, ac, clip_ratio)
+        if mpi_avg(pi_info["kl"]) > 1.5 * target_kl:
+            break  # early stopping: the policy moved far enough from π_k
+        loss_pi.backward()
+        mpi_avg_grads(ac.pi)
+        pi_optimizer.step()
+
+    for _ in range(train_v_iters):
+        vf_optimizer.zero_grad()
+        loss_v = loss_v_fn(data, ac)
+        loss_v.backward()
+        mpi_avg_grads(ac.v)
+        vf_optimizer.step()
+
+    logger.store(
+        LossPi=pi_l_old,
+        LossV=v_l_old,
+        KL=pi_info["kl"],
+        Entropy=pi_info_old["ent"],
+        ClipFrac=pi_info["cf"],
+        DeltaLossPi=loss_pi.item() - pi_l_old,
+        DeltaLossV=loss_v.item() - v_l_old,
+        StopIter=i,
+    )
+    ### END SOLUTION

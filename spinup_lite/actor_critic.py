@@ -1,0 +1,200 @@
+"""Actor-critic networks that pick their policy head from the environment's spaces.
+
+Shapes, with N the batch size, ``obs_dim`` the observation size and
+``act_dim`` the action size:
+
+- ``ac.pi(obs, act=None) -> (pi, logp_a)``: ``obs`` is ``[N, obs_dim]`` (or
+  ``[N]`` for a Discrete observation space), ``pi`` a torch distribution
+  over actions, ``logp_a`` the log-probability of ``act``, shape ``[N]``, or
+  None when ``act`` is not given.
+- ``ac.v(obs) -> [N]``: the critic's value estimates.
+- ``ac.step(obs) -> (a, v, logp_a)``: one step of acting, as numpy, without
+  autograd. ``a`` is a scalar for Discrete actions and ``[act_dim]`` for Box.
+- ``ac.act(obs) -> a``: just the action.
+
+Discrete observations (FrozenLake's 16 squares, Taxi's 500 states) are given
+to the networks as one-hot vectors. Spinning Up fails on them because it
+reads ``observation_space.shape``, which is ``()`` for Discrete, and builds a
+network with zero inputs; one-hot encoding turns state ``k`` of ``n`` into an
+``n``-long input with a single 1, which an MLP can use.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from gymnasium import spaces
+from torch import nn
+from torch.distributions import Categorical, Normal
+
+ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
+
+SUPPORTED = (
+    "Supported: observation spaces Box with one dimension, or Discrete; "
+    "action spaces Discrete or Box with one dimension."
+)
+
+
+class UnsupportedSpaceError(ValueError):
+    """Raised for an observation or action space that the MLP builders can't handle."""
+
+
+class MLP(nn.Module):
+    """Fully connected network: ``sizes[0] -> ... -> sizes[-1]``, ``activation`` between layers.
+
+    ``forward`` calls the layers' functional form in one loop: the same maths as
+    ``nn.Sequential``, without paying the per-module call cost on every
+    environment step.
+    """
+
+    def __init__(self, sizes, activation=nn.Tanh, one_hot: int | None = None):
+        super().__init__()
+        self.one_hot = one_hot
+        self.layers = nn.ModuleList(nn.Linear(i, o) for i, o in zip(sizes[:-1], sizes[1:]))
+        self.activation = activation()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        if self.one_hot is not None:
+            x = F.one_hot(x.long(), self.one_hot).float()
+        last = len(self.layers) - 1
+        for i, layer in enumerate(self.layers):
+            x = F.linear(x, layer.weight, layer.bias)
+            if i < last:
+                x = self.activation(x)
+        return x
+
+
+class Actor(nn.Module):
+    def distribution(self, obs: torch.Tensor) -> torch.distributions.Distribution:
+        raise NotImplementedError
+
+    def log_prob(self, pi, act: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def forward(self, obs, act=None):
+        """Return the action distribution for ``obs`` and, if ``act`` is given, its log-prob."""
+        pi = self.distribution(obs)
+        logp_a = None if act is None else self.log_prob(pi, act)
+        return pi, logp_a
+
+
+class CategoricalActor(Actor):
+    """Discrete actions: the network outputs one logit per action."""
+
+    def __init__(self, obs_in, n_actions, hidden_sizes, activation, one_hot=None):
+        super().__init__()
+        self.logits_net = MLP([obs_in, *hidden_sizes, n_actions], activation, one_hot)
+
+    def distribution(self, obs):
+        return Categorical(logits=self.logits_net(obs), validate_args=False)
+
+    def log_prob(self, pi, act):
+        return pi.log_prob(act)  # act: [N] action indices -> [N]
+
+
+class GaussianActor(Actor):
+    """Box actions: a diagonal Gaussian whose mean comes from the network.
+
+    The log standard deviation is a learned vector that does not depend on the
+    state, initialised at -0.5 (std ≈ 0.61), as in Spinning Up.
+    """
+
+    def __init__(self, obs_in, act_dim, hidden_sizes, activation, one_hot=None):
+        super().__init__()
+        self.log_std = nn.Parameter(torch.full((act_dim,), -0.5))
+        self.mu_net = MLP([obs_in, *hidden_sizes, act_dim], activation, one_hot)
+
+    def distribution(self, obs):
+        return Normal(self.mu_net(obs), torch.exp(self.log_std), validate_args=False)
+
+    def log_prob(self, pi, act):
+        return pi.log_prob(act).sum(axis=-1)  # independent dimensions: [N, act_dim] -> [N]
+
+
+class Critic(nn.Module):
+    def __init__(self, obs_in, hidden_sizes, activation, one_hot=None):
+        super().__init__()
+        self.v_net = MLP([obs_in, *hidden_sizes, 1], activation, one_hot)
+
+    def forward(self, obs):
+        return self.v_net(obs).squeeze(-1)  # [N, 1] -> [N]
+
+
+def observation_input(space: spaces.Space) -> tuple[int, int | None]:
+    """Network input size for ``space`` and, for Discrete spaces, the one-hot size."""
+    if isinstance(space, spaces.Discrete):
+        if space.start != 0:
+            raise UnsupportedSpaceError(
+                f"Observation space {space} starts at {space.start}; only Discrete spaces "
+                "that start at 0 are supported. " + SUPPORTED
+            )
+        return int(space.n), int(space.n)
+    if isinstance(space, spaces.Box) and len(space.shape) == 1:
+        return int(space.shape[0]), None
+    if isinstance(space, spaces.Box):
+        hint = (
+            " It looks like an image: an MLP needs a flat vector, so this needs a CNN "
+            "or a wrapper such as gymnasium.wrappers.FlattenObservation."
+        )
+        raise UnsupportedSpaceError(
+            f"Observation space {space} has shape {space.shape}.{hint} {SUPPORTED}"
+        )
+    raise UnsupportedSpaceError(f"Observation space {space} is not supported. {SUPPORTED}")
+
+
+class MLPActorCritic(nn.Module):
+    """A policy ``pi`` and a value function ``v``, two separate MLPs.
+
+    Args:
+        observation_space: the env's observation space (Box of one dimension, or Discrete).
+        action_space: the env's action space (Discrete, or Box of one dimension).
+        hidden_sizes: widths of the hidden layers, shared by actor and critic.
+        activation: an ``nn.Module`` class such as ``nn.Tanh``.
+    """
+
+    def __init__(self, observation_space, action_space, hidden_sizes=(32, 32), activation=nn.Tanh):
+        super().__init__()
+        obs_in, one_hot = observation_input(observation_space)
+        hidden_sizes = tuple(int(h) for h in hidden_sizes)
+        if isinstance(action_space, spaces.Discrete):
+            if action_space.start != 0:
+                raise UnsupportedSpaceError(
+                    f"Action space {action_space} starts at {action_space.start}; "
+                    "only Discrete spaces that start at 0 are supported. " + SUPPORTED
+                )
+            self.pi = CategoricalActor(
+                obs_in, int(action_space.n), hidden_sizes, activation, one_hot
+            )
+        elif isinstance(action_space, spaces.Box) and len(action_space.shape) == 1:
+            self.pi = GaussianActor(
+                obs_in, int(action_space.shape[0]), hidden_sizes, activation, one_hot
+            )
+        else:
+            raise UnsupportedSpaceError(
+                f"Action space {action_space} is not supported. {SUPPORTED}"
+            )
+        self.v = Critic(obs_in, hidden_sizes, activation, one_hot)
+
+    def step(self, obs):
+        """Sample an action for one observation (or a batch), as numpy: ``(a, v, logp_a)``."""
+        with torch.inference_mode():
+            obs = torch.as_tensor(obs, dtype=torch.float32)
+            pi = self.pi.distribution(obs)
+            a = pi.sample()
+            logp_a = self.pi.log_prob(pi, a)
+            v = self.v(obs)
+        return a.numpy(), v.numpy(), logp_a.numpy()
+
+    def act(self, obs, deterministic: bool = False):
+        """The action for ``obs``: sampled, or the most likely one when ``deterministic``."""
+        if not deterministic:
+            return self.step(obs)[0]
+        with torch.inference_mode():
+            pi = self.pi.distribution(torch.as_tensor(obs, dtype=torch.float32))
+            a = pi.probs.argmax(-1) if isinstance(pi, Categorical) else pi.mean
+        return a.numpy()
+
+
+def count_params(module: nn.Module) -> int:
+    return int(sum(np.prod(p.shape) for p in module.parameters()))

@@ -1,0 +1,71 @@
+"""Saving and loading trained actor-critics.
+
+A checkpoint (``model.pt``) is a plain dict of tensors, numbers and strings:
+
+    {"state_dict": ac.state_dict(),
+     "ac_kwargs": {"hidden_sizes": [32, 32], "activation": "tanh"},
+     "observation_space": {"type": "Box", "shape": [4], ...},
+     "action_space": {"type": "Discrete", "n": 2},
+     "env_id": "CartPole-v1", "epoch": 49}
+
+so it loads with ``torch.load(path)`` and its default ``weights_only=True``:
+no pickled classes, nothing that breaks when the code changes. Rebuild the
+network with :func:`load_actor_critic`.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from .actor_critic import ACTIVATIONS, MLPActorCritic
+
+
+def space_to_dict(space: spaces.Space) -> dict:
+    if isinstance(space, spaces.Discrete):
+        return {"type": "Discrete", "n": int(space.n), "start": int(space.start)}
+    if isinstance(space, spaces.Box):
+        return {
+            "type": "Box",
+            "shape": list(space.shape),
+            "low": space.low.astype(float).tolist(),
+            "high": space.high.astype(float).tolist(),
+        }
+    raise ValueError(f"can't save space {space}")
+
+
+def space_from_dict(d: dict) -> spaces.Space:
+    if d["type"] == "Discrete":
+        return spaces.Discrete(d["n"], start=d.get("start", 0))
+    low, high = np.array(d["low"], np.float32), np.array(d["high"], np.float32)
+    return spaces.Box(low, high, shape=tuple(d["shape"]), dtype=np.float32)
+
+
+def save_checkpoint(path: str, ac: MLPActorCritic, ac_kwargs: dict, env, **extra) -> None:
+    """Write ``ac`` to ``path`` atomically: a Ctrl-C mid-write leaves the previous file intact."""
+    ckpt = {
+        "state_dict": ac.state_dict(),
+        "ac_kwargs": dict(ac_kwargs),
+        "observation_space": space_to_dict(env.observation_space),
+        "action_space": space_to_dict(env.action_space),
+        **extra,
+    }
+    tmp = path + ".tmp"
+    torch.save(ckpt, tmp)
+    os.replace(tmp, path)
+
+
+def load_actor_critic(path: str) -> tuple[MLPActorCritic, dict]:
+    """Rebuild the actor-critic saved at ``path``; returns ``(ac, checkpoint_dict)``."""
+    ckpt = torch.load(path, weights_only=True)
+    kwargs = dict(ckpt["ac_kwargs"])
+    kwargs["activation"] = ACTIVATIONS[kwargs.get("activation", "tanh")]
+    ac = MLPActorCritic(
+        space_from_dict(ckpt["observation_space"]), space_from_dict(ckpt["action_space"]), **kwargs
+    )
+    ac.load_state_dict(ckpt["state_dict"])
+    ac.eval()
+    return ac, ckpt

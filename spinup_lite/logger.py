@@ -1,0 +1,150 @@
+"""The epoch logger: Spinning Up's console table, progress.txt and config.json.
+
+During an epoch, code calls ``logger.store(Key=value)`` any number of times.
+At the end of the epoch, ``logger.log_tabular("Key", ...)`` reduces what was
+stored (over all MPI processes) to one number per column, and
+``dump_tabular()`` prints the table and appends a row to ``progress.txt``.
+
+Only process 0 prints and writes files.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+
+import numpy as np
+
+from .mpi import mpi_statistics_scalar, proc_id
+
+
+def to_json(obj):
+    """A JSON-serialisable version of ``obj``: classes and functions become their names."""
+    if isinstance(obj, dict):
+        return {str(k): to_json(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [to_json(v) for v in obj]
+    if isinstance(obj, (bool, int, str)) or obj is None:
+        return obj
+    if isinstance(obj, float):
+        return obj if math.isfinite(obj) else str(obj)
+    if isinstance(obj, np.generic):
+        return to_json(obj.item())
+    if hasattr(obj, "__name__"):
+        return obj.__name__
+    return str(obj)
+
+
+class MissingLogKeyError(KeyError):
+    """A column was requested that nothing stored during the epoch."""
+
+
+class EpochLogger:
+    """Collects values during an epoch and writes one row per epoch.
+
+    Args:
+        output_dir: where ``progress.txt`` and ``config.json`` go; None logs to the console only.
+        quiet: don't print the table (the file is still written).
+    """
+
+    def __init__(self, output_dir: str | None = None, quiet: bool = False):
+        self.output_dir = output_dir
+        self.quiet = quiet
+        self.is_root = proc_id() == 0
+        self.epoch_dict: dict[str, list] = {}
+        self.row: dict[str, float] = {}
+        self.headers: list[str] | None = None
+        self.output_file = None
+        if self.is_root and output_dir is not None:
+            os.makedirs(output_dir, exist_ok=True)
+            self.output_file = open(os.path.join(output_dir, "progress.txt"), "w")  # noqa: SIM115
+
+    # -- writing -----------------------------------------------------------------------
+    def log(self, msg: str) -> None:
+        """Print ``msg`` from process 0."""
+        if self.is_root and not self.quiet:
+            print(msg, flush=True)
+
+    def save_config(self, config: dict) -> None:
+        """Write ``config.json``: every setting of the run, readable and JSON-serialisable."""
+        if self.is_root and self.output_dir is not None:
+            with open(os.path.join(self.output_dir, "config.json"), "w") as f:
+                json.dump(to_json(config), f, indent=2, sort_keys=True)
+                f.write("\n")
+
+    # -- collecting --------------------------------------------------------------------
+    def store(self, **kwargs) -> None:
+        """Save values for this epoch; scalars and arrays both extend the list."""
+        for key, value in kwargs.items():
+            values = self.epoch_dict.setdefault(key, [])
+            if np.ndim(value) == 0:
+                values.append(float(value))
+            else:
+                values.extend(np.asarray(value, dtype=np.float64).reshape(-1).tolist())
+
+    def log_tabular(self, key: str, val=None, with_min_and_max=False, average_only=False):
+        """Set column ``key`` of this epoch's row.
+
+        With ``val`` given, that is the value. Otherwise the values stored under
+        ``key`` are reduced over all processes: ``Average<key>`` and ``Std<key>``
+        (plus ``Max`` and ``Min`` with ``with_min_and_max``), or just ``<key>``
+        (the mean) with ``average_only``. No stored values give NaN, so an epoch
+        in which no episode finished still logs a row.
+        """
+        if val is not None:
+            self._set(key, val)
+            return
+        if key not in self.epoch_dict:
+            raise MissingLogKeyError(
+                f"nothing was stored under {key!r} this epoch; call logger.store({key}=...)"
+            )
+        stats = mpi_statistics_scalar(self.epoch_dict.pop(key), with_min_and_max)
+        if average_only:
+            self._set(key, stats[0])
+            return
+        self._set("Average" + key, stats[0])
+        self._set("Std" + key, stats[1])
+        if with_min_and_max:
+            self._set("Max" + key, stats[3])
+            self._set("Min" + key, stats[2])
+
+    def _set(self, key, val):
+        if self.headers is not None and key not in self.headers:
+            raise KeyError(f"column {key!r} was not logged in the first epoch")
+        if key in self.row:
+            raise KeyError(f"column {key!r} was already set this epoch")
+        self.row[key] = float(val)
+
+    def dump_tabular(self) -> dict[str, float]:
+        """Print the table, append the row to progress.txt, and start a new row."""
+        row, self.row, self.epoch_dict = self.row, {}, {}
+        if self.headers is None:
+            self.headers = list(row)
+            if self.output_file is not None:
+                self.output_file.write("\t".join(self.headers) + "\n")
+        missing = [k for k in self.headers if k not in row]
+        if missing:
+            raise KeyError(f"columns {missing} were not logged this epoch")
+        if self.is_root:
+            if not self.quiet:
+                print(format_table(row), flush=True)
+            if self.output_file is not None:
+                self.output_file.write("\t".join(f"{row[k]:.6g}" for k in self.headers) + "\n")
+                self.output_file.flush()
+        return row
+
+    def close(self) -> None:
+        if self.output_file is not None:
+            self.output_file.close()
+            self.output_file = None
+
+
+def format_table(row: dict[str, float]) -> str:
+    """The console table: one line per column, like Spinning Up's."""
+    width = max(15, *(len(k) for k in row))
+    rule = "-" * (width + 19)
+    lines = [rule]
+    lines += [f"| {k:>{width}} | {v:>14.3g} |" for k, v in row.items()]
+    lines.append(rule)
+    return "\n".join(lines)

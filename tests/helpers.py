@@ -1,0 +1,43 @@
+"""Helpers for the tests: run the repo's scripts in a subprocess, as a student would."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+# Small settings so that a whole training run takes a second or two.
+TINY = [
+    "--steps_per_epoch",
+    "400",
+    "--epochs",
+    "2",
+    "--train_pi_iters",
+    "5",
+    "--train_v_iters",
+    "5",
+]
+
+
+def script_env() -> dict:
+    env = dict(os.environ, MPLBACKEND="Agg", PYTHONPATH=str(ROOT))
+    env.pop("DISPLAY", None)
+    env.pop("SPINUP_LITE_IN_MPI", None)
+    return env
+
+
+def run_script(*args, cwd, timeout=300, check=None) -> subprocess.CompletedProcess:
+    """Run ``python <args>`` from ``cwd``; ``check`` asserts the exit code."""
+    cmd = [sys.executable, *[str(a) for a in args]]
+    result = subprocess.run(
+        cmd, cwd=cwd, env=script_env(), capture_output=True, text=True, timeout=timeout
+    )
+    if check is not None:
+        assert result.returncode == check, (
+            f"{cmd} exited {result.returncode}, expected {check}\n"
+            f"--- stdout\n{result.stdout[-3000:]}\n--- stderr\n{result.stderr[-3000:]}"
+        )
+    return result

@@ -1,0 +1,68 @@
+"""Run under ``mpiexec -n 2``: checks the MPI helpers and the buffer's pooled normalisation.
+
+Exits non-zero (with a message) on the first failed check, in any process.
+"""
+
+import sys
+
+import numpy as np
+import torch
+
+from spinup_lite.buffer import GAEBuffer
+from spinup_lite.mpi import (
+    mpi_avg,
+    mpi_avg_grads,
+    mpi_statistics_scalar,
+    num_procs,
+    proc_id,
+    sync_params,
+)
+
+
+def check(cond, msg):
+    if not cond:
+        print(f"rank {proc_id()}: FAILED {msg}", flush=True)
+        sys.exit(1)
+
+
+rank = proc_id()
+check(num_procs() == 2, f"num_procs() is {num_procs()}")
+check(mpi_avg(float(rank)) == 0.5, "mpi_avg of ranks")
+
+# Pooled statistics: rank 0 holds [1, 2], rank 1 holds [3, 4, 5, 6].
+x = [1.0, 2.0] if rank == 0 else [3.0, 4.0, 5.0, 6.0]
+mean, std, lo, hi = mpi_statistics_scalar(x, with_min_and_max=True)
+pooled = np.arange(1.0, 7.0)
+check(np.isclose(mean, pooled.mean()) and np.isclose(std, pooled.std()), "pooled mean/std")
+check(lo == 1.0 and hi == 6.0, "pooled min/max")
+# One process without data (no finished episode there) must not break the others.
+mean, std, lo, hi = mpi_statistics_scalar([] if rank == 0 else [2.0, 4.0], True)
+check((mean, std, lo, hi) == (3.0, 1.0, 2.0, 4.0), f"stats with an empty process: {mean, std}")
+mean, std = mpi_statistics_scalar([])
+check(np.isnan(mean) and np.isnan(std), "stats with no data anywhere are NaN")
+
+# Buffer: advantages are normalised with the statistics of both processes together.
+buf = GAEBuffer((1,), (), size=3, gamma=0.0, lam=0.0)
+for r in [0.0, 1.0, 2.0] if rank == 0 else [10.0, 11.0, 12.0]:
+    buf.store([0.0], 0, r, 0.0, 0.0)
+buf.finish_path(0.0)
+adv = buf.get()["adv"].numpy()
+allv = np.array([0.0, 1, 2, 10, 11, 12])
+expected = (allv - allv.mean()) / allv.std()
+mine = expected[:3] if rank == 0 else expected[3:]
+check(np.allclose(adv, mine, atol=1e-5), f"pooled advantage normalisation: {adv} vs {mine}")
+
+# sync_params copies rank 0's weights; mpi_avg_grads averages gradients.
+torch.manual_seed(rank)
+net = torch.nn.Linear(3, 2)
+sync_params(net)
+w0 = net.weight.detach().clone()
+torch.manual_seed(0)
+check(torch.allclose(w0, torch.nn.Linear(3, 2).weight), "sync_params gives rank 0's weights")
+for p in net.parameters():
+    p.grad = torch.full_like(p, float(rank + 1))
+mpi_avg_grads(net)
+check(
+    all(torch.allclose(p.grad, torch.full_like(p, 1.5)) for p in net.parameters()), "mpi_avg_grads"
+)
+print(f"rank {rank}: ok", flush=True)

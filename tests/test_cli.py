@@ -1,0 +1,208 @@
+"""train.py's and test.py's error paths: each gives a clear message and loses nothing."""
+
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import torch
+
+from .helpers import ROOT, TINY, run_script, script_env
+
+TRAIN = ROOT / "train.py"
+
+
+def test_help_explains_every_knob(workdir):
+    out = run_script(TRAIN, "--help", cwd=workdir, check=0).stdout
+    for flag in (
+        "--env",
+        "--algo",
+        "--exp_name",
+        "--hid",
+        "--epochs",
+        "--seed",
+        "--cpu",
+        "--steps_per_epoch",
+        "--gamma",
+        "--lam",
+        "--clip_ratio",
+        "--target_kl",
+        "--impl",
+        "--overwrite",
+    ):
+        assert flag in out, flag
+    assert "default: 50" in out  # epochs
+
+
+def test_unknown_env_lists_close_matches_and_writes_nothing(workdir):
+    result = run_script(
+        TRAIN, "--env", "CartPol-v1", "--algo", "ppo", "--exp_name", "x", cwd=workdir, check=1
+    )
+    assert "Unknown environment id 'CartPol-v1'" in result.stderr
+    assert "CartPole-v1" in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not (workdir / "data").exists()
+
+
+def test_unfinished_lab_gets_a_short_message_not_a_traceback(workdir):
+    result = run_script(
+        TRAIN,
+        "--env",
+        "CartPole-v1",
+        "--algo",
+        "ppo",
+        "--exp_name",
+        "lab",
+        *TINY,
+        cwd=workdir,
+        check=1,
+    )
+    assert "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert 2 <= len(lines) <= 3, result.stderr
+    assert "update_rule" in lines[0] or "loss_pi_fn" in lines[0]
+    assert "labs/ppo.py" in result.stderr and "--impl solutions" in result.stderr
+    # Nothing was trained, so nothing is kept, and the same command can be rerun once fixed.
+    assert not (workdir / "data" / "lab").exists()
+
+
+def test_student_crash_names_the_file_and_line(workdir):
+    impl = workdir / "mine"
+    impl.mkdir()
+    source = (ROOT / "solutions" / "vpg.py").read_text()
+    (impl / "vpg.py").write_text(
+        source.replace(
+            "loss_pi = -(logp * adv).mean()", "loss_pi = -(logp * adv).mean() / undefined"
+        )
+    )
+    result = run_script(
+        TRAIN,
+        "--env",
+        "CartPole-v1",
+        "--algo",
+        "vpg",
+        "--exp_name",
+        "c",
+        "--impl",
+        str(impl),
+        *TINY,
+        cwd=workdir,
+        check=1,
+    )
+    assert "NameError in loss_pi_fn" in result.stderr
+    assert "vpg.py" in result.stderr and "undefined" in result.stderr
+
+
+def test_existing_run_is_never_overwritten_silently(workdir):
+    args = [
+        TRAIN,
+        "--env",
+        "CartPole-v1",
+        "--algo",
+        "vpg",
+        "--exp_name",
+        "e",
+        "--impl",
+        "solutions",
+        "--no_plot",
+        *TINY,
+    ]
+    run_script(*args, cwd=workdir, check=0)
+    progress = workdir / "data" / "e" / "e_s0" / "progress.txt"
+    before = progress.read_text()
+    result = run_script(*args, cwd=workdir, check=1)
+    assert "already exists" in result.stderr and "--overwrite" in result.stderr
+    assert progress.read_text() == before
+    run_script(*args, "--overwrite", cwd=workdir, check=0)
+    run_script(*args[: -len(TINY)], "--seed", "1", *TINY, cwd=workdir, check=0)  # new seed: ok
+
+
+def test_hidden_sizes_in_both_spellings(workdir):
+    for i, hid in enumerate((["16", "8"], ["[16,8]"])):
+        run_script(
+            TRAIN,
+            "--env",
+            "CartPole-v1",
+            "--algo",
+            "vpg",
+            "--exp_name",
+            f"h{i}",
+            "--impl",
+            "solutions",
+            "--no_plot",
+            "--hid",
+            *hid,
+            *TINY,
+            cwd=workdir,
+            check=0,
+        )
+        ckpt = torch.load(workdir / "data" / f"h{i}" / f"h{i}_s0" / "model.pt")
+        assert ckpt["ac_kwargs"]["hidden_sizes"] == [16, 8]
+
+
+def test_ctrl_c_keeps_progress_and_the_latest_model(workdir):
+    cmd = [
+        sys.executable,
+        str(TRAIN),
+        "--env",
+        "CartPole-v1",
+        "--algo",
+        "ppo",
+        "--exp_name",
+        "cc",
+        "--impl",
+        "solutions",
+        "--steps_per_epoch",
+        "400",
+        "--epochs",
+        "10000",
+        "--train_pi_iters",
+        "5",
+        "--train_v_iters",
+        "5",
+    ]
+    proc = subprocess.Popen(
+        cmd,
+        cwd=workdir,
+        env=script_env(),
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    progress = workdir / "data" / "cc" / "cc_s0" / "progress.txt"
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        if progress.exists() and len(progress.read_text().splitlines()) >= 3:
+            break
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Interrupted after" in err and "model.pt" in err
+    rows = progress.read_text().splitlines()
+    assert len(rows) >= 3 and all(len(r.split("\t")) == len(rows[0].split("\t")) for r in rows)
+    ckpt = torch.load(progress.parent / "model.pt")
+    assert ckpt["epoch"] >= len(rows) - 2  # the model of the last finished epoch (or later)
+    assert os.path.exists(progress.parent / "learning_curve.png")
+
+
+def test_test_py_lists_existing_runs_for_a_missing_experiment(workdir):
+    run_script(
+        TRAIN,
+        "--env",
+        "CartPole-v1",
+        "--algo",
+        "vpg",
+        "--exp_name",
+        "there",
+        "--impl",
+        "solutions",
+        "--no_plot",
+        *TINY,
+        cwd=workdir,
+        check=0,
+    )
+    result = run_script(ROOT / "test.py", "--exp_name", "nothere", cwd=workdir, check=1)
+    assert "no trained model for experiment 'nothere'" in result.stderr
+    assert "there  (seeds 0)" in result.stderr

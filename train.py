@@ -1,0 +1,227 @@
+"""Train PPO or VPG with your lab code (labs/) or the reference (solutions/).
+
+    python train.py --env CartPole-v1 --algo ppo --exp_name first_exp_ppo
+    python train.py --env LunarLander-v3 --algo ppo --exp_name ll --cpu 2
+    python train.py --env CartPole-v1 --algo ppo --exp_name ref --impl solutions
+
+Everything goes to data/<exp_name>/<exp_name>_s<seed>/: progress.txt (one
+row per epoch), config.json, model.pt and learning_curve.png.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import os
+import re
+import shutil
+import sys
+
+from spinup_lite.algos import ALGOS
+from spinup_lite.envs import UnknownEnvError, resolve_env_id
+from spinup_lite.impl import ImplError, display_path, explain_error, load_impl
+from spinup_lite.logger import MissingLogKeyError
+from spinup_lite.mpi import mpi_fork, proc_id
+
+# Every algorithm knob, with its help; the defaults come from the algorithm functions.
+KNOBS = {
+    "epochs": "number of epochs (one update each)",
+    "steps_per_epoch": "environment steps per epoch, summed over all --cpu processes",
+    "gamma": "discount factor γ",
+    "lam": "GAE-λ: 0 gives one-step TD advantages, 1 gives Monte Carlo ones",
+    "pi_lr": "learning rate of the policy's Adam optimiser",
+    "vf_lr": "learning rate of the value function's Adam optimiser",
+    "train_pi_iters": "PPO: most policy gradient steps per epoch (fewer if KL stops them)",
+    "train_v_iters": "value-function gradient steps per epoch",
+    "clip_ratio": "PPO: ε, the ratio is clipped to [1 − ε, 1 + ε]",
+    "target_kl": "PPO: policy steps stop once the KL exceeds 1.5 × target_kl",
+    "max_ep_len": "episodes are cut (and bootstrapped from V) after this many steps",
+}
+
+
+def parse_hidden_sizes(words: list[str]) -> list[int]:
+    """Accept ``--hid 64 64``, ``--hid [64,64]`` and ``--hid "[64, 64]"``."""
+    sizes = [int(n) for n in re.findall(r"-?\d+", " ".join(words))]
+    if not sizes or min(sizes) < 1:
+        raise argparse.ArgumentTypeError(f"--hid needs positive layer widths, got {words}")
+    return sizes
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        description="Train PPO or VPG on a Gymnasium environment, Spinning Up style.",
+        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
+    )
+    parser.add_argument("--env", required=True, help="Gymnasium id, e.g. CartPole-v1")
+    parser.add_argument("--algo", required=True, choices=sorted(ALGOS), help="the algorithm")
+    parser.add_argument("--exp_name", required=True, help="name of the experiment folder")
+    parser.add_argument(
+        "--hid",
+        nargs="+",
+        default=["32", "32"],
+        metavar="N",
+        help="hidden layer widths of actor and critic: --hid 64 64 or --hid [64,64]",
+    )
+    parser.add_argument(
+        "--act",
+        default="tanh",
+        choices=["tanh", "relu", "elu"],
+        help="activation between hidden layers",
+    )
+    parser.add_argument("--seed", type=int, default=0, help="random seed")
+    parser.add_argument(
+        "--cpu",
+        type=int,
+        default=1,
+        help="number of processes (MPI); each collects a share of the steps",
+    )
+    parser.add_argument(
+        "--impl",
+        default="labs",
+        help="whose update_rule to run: labs (yours), solutions (the "
+        "reference), or a folder holding ppo.py / vpg.py",
+    )
+    parser.add_argument("--data_dir", default="data", help="where experiment folders go")
+    parser.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing run folder instead of stopping",
+    )
+    parser.add_argument(
+        "--no_plot", action="store_true", help="don't save or show the learning curve at the end"
+    )
+    defaults = {
+        **inspect.signature(ALGOS["vpg"]).parameters,
+        **inspect.signature(ALGOS["ppo"]).parameters,
+    }
+    knobs = parser.add_argument_group("algorithm settings (Spinning Up's defaults)")
+    for name, help_text in KNOBS.items():
+        default = defaults[name].default
+        knobs.add_argument(f"--{name}", type=type(default), default=default, help=help_text)
+    return parser
+
+
+def run_dir(args) -> str:
+    return os.path.join(args.data_dir, args.exp_name, f"{args.exp_name}_s{args.seed}")
+
+
+def completed_epochs(output_dir: str) -> int:
+    """Rows in progress.txt (0 when there is none)."""
+    try:
+        with open(os.path.join(output_dir, "progress.txt")) as f:
+            return max(0, sum(1 for line in f if line.strip()) - 1)
+    except FileNotFoundError:
+        return 0
+
+
+def check_before_start(args) -> None:
+    """Every check that can fail fast, before any process starts or any file is written."""
+    try:
+        args.env = resolve_env_id(args.env)
+    except UnknownEnvError as exc:
+        sys.exit(f"error: {exc}")
+    try:
+        load_impl(args.algo, args.impl)
+    except ImplError as exc:
+        sys.exit(f"error: {exc}")
+    out = run_dir(args)
+    if os.path.exists(out):
+        if not args.overwrite:
+            sys.exit(
+                f"error: {out} already exists ({completed_epochs(out)} epochs logged), and "
+                "runs are never overwritten silently.\nUse another --exp_name or --seed, "
+                "or add --overwrite to replace it."
+            )
+        shutil.rmtree(out)
+
+
+def algo_kwargs(args) -> dict:
+    params = inspect.signature(ALGOS[args.algo]).parameters
+    kwargs = {name: getattr(args, name) for name in KNOBS if name in params}
+    return dict(
+        kwargs,
+        env_id=args.env,
+        hidden_sizes=args.hid,
+        activation=args.act,
+        seed=args.seed,
+        output_dir=run_dir(args),
+    )
+
+
+def remove_if_empty(output_dir: str) -> None:
+    """Remove a run folder in which no epoch finished: there is nothing in it to keep."""
+    if completed_epochs(output_dir) == 0 and os.path.isdir(output_dir):
+        shutil.rmtree(output_dir)
+        parent = os.path.dirname(output_dir)
+        if os.path.isdir(parent) and not os.listdir(parent):
+            os.rmdir(parent)
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        args.hid = parse_hidden_sizes(args.hid)
+    except argparse.ArgumentTypeError as exc:
+        sys.exit(f"error: {exc}")
+    if os.environ.get("SPINUP_LITE_IN_MPI") != "1":
+        check_before_start(args)
+    mpi_fork(args.cpu)
+    root = proc_id() == 0
+
+    impl = load_impl(args.algo, args.impl)
+    out = run_dir(args)
+    try:
+        ALGOS[args.algo](impl, **algo_kwargs(args))
+    except KeyboardInterrupt:
+        if root:
+            n = completed_epochs(out)
+            print(
+                f"\nInterrupted after {n} epoch(s). Kept {display_path(out)}: progress.txt "
+                f"has {n} row(s)" + (" and model.pt holds the last finished epoch." if n else "."),
+                file=sys.stderr,
+            )
+            if n and not args.no_plot:
+                save_curve(out, show=False)
+        return 130
+    except MissingLogKeyError as exc:
+        if root:
+            remove_if_empty(out)
+            print(
+                f"error: update_rule in {display_path(impl.__file__)} did not log a value: "
+                f"{exc.args[0]}",
+                file=sys.stderr,
+            )
+        return 1
+    except Exception as exc:
+        message = explain_error(exc, impl)
+        if message is None:
+            raise
+        if root:
+            remove_if_empty(out)
+            print(message, file=sys.stderr)
+        return 1
+
+    if root:
+        print(f"\nDone. Everything is in {display_path(out)}:")
+        print("  progress.txt  one row per epoch (tab-separated)")
+        print("  config.json   the settings of this run")
+        print(
+            f"  model.pt      the trained actor-critic (python test.py --exp_name {args.exp_name})"
+        )
+        if not args.no_plot:
+            png = save_curve(out, show=True)
+            print(f"  {os.path.basename(png)}  AverageEpRet against TotalEnvInteracts")
+    return 0
+
+
+def save_curve(out: str, show: bool) -> str:
+    from spinup_lite.plot import plot_experiments, show_if_display
+
+    fig, png = plot_experiments([out], output=os.path.join(out, "learning_curve.png"))
+    if show:
+        show_if_display(fig)
+    return png
+
+
+if __name__ == "__main__":
+    sys.exit(main())
