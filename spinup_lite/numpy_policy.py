@@ -71,11 +71,20 @@ class NumpyActorCritic:
         )
 
     def _categorical(self, logits):
-        shifted = logits - logits.max()
-        log_probs = shifted - np.log(np.exp(shifted).sum())
-        cdf = np.cumsum(np.exp(log_probs))
-        a = min(int(np.searchsorted(cdf, self.rng.random() * cdf[-1], side="right")), len(cdf) - 1)
-        return a, log_probs[a]
+        # Inverse-CDF sampling in plain Python: for a handful of actions this is
+        # several times faster than a chain of numpy calls on tiny arrays.
+        logits = logits.tolist()
+        top = max(logits)
+        weights = [math.exp(x - top) for x in logits]
+        total = sum(weights)
+        u = self.rng.random() * total
+        a = len(weights) - 1
+        for i, w in enumerate(weights):
+            u -= w
+            if u < 0:
+                a = i
+                break
+        return a, logits[a] - top - math.log(total)
 
     def _gaussian(self, mu):
         noise = self.rng.standard_normal(mu.shape).astype(np.float32)

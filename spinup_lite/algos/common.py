@@ -51,7 +51,9 @@ def start_run(config: dict) -> Run:
     Each MPI process gets its own seed (``seed + 10000 * rank``) so that the
     processes explore differently, and the networks start from process 0's weights.
     """
-    torch.set_num_threads(1)  # small MLPs: one thread per process is fastest
+    # One thread per process: the same numbers on every run, and --cpu N gives each
+    # process a core of its own instead of N processes fighting over every core.
+    torch.set_num_threads(1)
     seed = config["seed"] + 10000 * proc_id()
     seed_everything(seed)
     env = make_env(config["env_id"], quiet=proc_id() != 0)

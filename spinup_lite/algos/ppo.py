@@ -51,8 +51,8 @@ def ppo(
     """
     config = dict(locals(), algo="ppo", impl=getattr(impl, "__file__", str(impl)))
     run = start_run(config)
-    pi_optimizer = Adam(run.ac.pi.parameters(), lr=pi_lr)
-    vf_optimizer = Adam(run.ac.v.parameters(), lr=vf_lr)
+    pi_optimizer = Adam(run.ac.pi.parameters(), lr=pi_lr, fused=True)
+    vf_optimizer = Adam(run.ac.v.parameters(), lr=vf_lr, fused=True)
     try:
         for epoch in range(epochs):
             collect_experience(run)

@@ -1,0 +1,94 @@
+"""How fast does training run, next to the raw environment in the same run?
+
+Measures, on this machine, with medians over ``--repeats`` runs:
+
+- the raw env step rate: random actions, no network (the ceiling);
+- ``python train.py`` wall time and training steps/s with ``--cpu 1`` and ``--cpu 2``;
+- the peak resident memory of a run.
+
+    python benchmarks/speed.py                     # PPO, CartPole-v1, 50 epochs, 3 repeats
+    python benchmarks/speed.py --algo vpg --epochs 20 --repeats 1
+
+Goals (see the README): PPO CartPole 50 epochs ≤ 30 s wall on one process,
+``--cpu 2`` ≥ 1.6× the steps/s of ``--cpu 1``, peak RSS ≤ 600 MB.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+
+import gymnasium as gym
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def raw_env_rate(env_id: str, steps: int = 100_000) -> float:
+    """Env steps per second with random actions and nothing else."""
+    env = gym.make(env_id)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    start = time.perf_counter()
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(env.action_space.sample())
+        if terminated or truncated:
+            env.reset()
+    return steps / (time.perf_counter() - start)
+
+
+def timed_train(algo, env_id, epochs, cpu, data_dir) -> tuple[float, float, float]:
+    """``(wall seconds, training steps/s, peak RSS MB)`` of one ``python train.py`` run."""
+    name = f"bench_{algo}_cpu{cpu}_{time.monotonic_ns()}"
+    cmd = [sys.executable, os.path.join(ROOT, "train.py"), "--env", env_id, "--algo", algo,
+           "--exp_name", name, "--impl", "solutions", "--epochs", str(epochs), "--cpu", str(cpu),
+           "--data_dir", data_dir, "--no_plot"]
+    env = dict(os.environ, MPLBACKEND="Agg")
+    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    start = time.perf_counter()
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env, cwd=ROOT)
+    wall = time.perf_counter() - start
+    peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    with open(os.path.join(data_dir, name, f"{name}_s0", "progress.txt")) as f:
+        header, *rows = [line.split("\t") for line in f.read().splitlines()]
+    last = dict(zip(header, map(float, rows[-1])))
+    # ru_maxrss only grows, so a run smaller than an earlier one reports the earlier peak.
+    return wall, last["TotalEnvInteracts"] / last["Time"], max(peak_kb, before) / 1024
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--algo", default="ppo")
+    parser.add_argument("--env", default="CartPole-v1")
+    parser.add_argument("--epochs", type=int, default=50)
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--cpus", nargs="+", type=int, default=[1, 2])
+    args = parser.parse_args()
+
+    raw = statistics.median(raw_env_rate(args.env) for _ in range(args.repeats))
+    print(f"{args.env}: raw env step rate (random actions, no network): {raw:,.0f} steps/s")
+    results = {}
+    with tempfile.TemporaryDirectory() as data_dir:
+        for cpu in args.cpus:
+            runs = [timed_train(args.algo, args.env, args.epochs, cpu, data_dir)
+                    for _ in range(args.repeats)]
+            wall = statistics.median(r[0] for r in runs)
+            rate = statistics.median(r[1] for r in runs)
+            rss = max(r[2] for r in runs)
+            results[cpu] = rate
+            print(f"{args.algo} --cpu {cpu}, {args.epochs} epochs: wall {wall:.1f} s "
+                  f"(runs: {', '.join(f'{r[0]:.1f}' for r in runs)}), "
+                  f"{rate:,.0f} steps/s = raw env rate / {raw / rate:.1f}, peak RSS {rss:.0f} MB")
+    if 1 in results:
+        for cpu, rate in results.items():
+            if cpu != 1:
+                print(f"--cpu {cpu} / --cpu 1 steps/s: {rate / results[1]:.2f}x")
+
+
+if __name__ == "__main__":
+    main()

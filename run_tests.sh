@@ -1,0 +1,7 @@
+#!/usr/bin/env bash
+# Set everything up, then lint and run the whole test suite. Extra arguments go to pytest.
+set -euo pipefail
+cd "$(dirname "$0")"
+scripts/setup.sh
+.venv/bin/ruff check .
+MPLBACKEND=Agg .venv/bin/python -m pytest -n 2 "$@"
