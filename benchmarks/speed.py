@@ -57,8 +57,12 @@ def timed_train(algo, env_id, epochs, cpu, data_dir) -> tuple[float, float, floa
     with open(os.path.join(data_dir, name, f"{name}_s0", "progress.txt")) as f:
         header, *rows = [line.split("\t") for line in f.read().splitlines()]
     last = dict(zip(header, map(float, rows[-1])))
+    # PPO's policy loop stops early on KL, so runs that learn differently do different
+    # amounts of work: report the mean number of policy steps per epoch beside the speed.
+    stop = header.index("StopIter") if "StopIter" in header else None
+    pi_steps = sum(float(r[stop]) + 1 for r in rows) / len(rows) if stop is not None else 1.0
     # ru_maxrss only grows, so a run smaller than an earlier one reports the earlier peak.
-    return wall, last["TotalEnvInteracts"] / last["Time"], max(peak_kb, before) / 1024
+    return wall, last["TotalEnvInteracts"] / last["Time"], max(peak_kb, before) / 1024, pi_steps
 
 
 def main():
@@ -72,18 +76,20 @@ def main():
 
     raw = statistics.median(raw_env_rate(args.env) for _ in range(args.repeats))
     print(f"{args.env}: raw env step rate (random actions, no network): {raw:,.0f} steps/s")
-    results = {}
+    runs = {cpu: [] for cpu in args.cpus}
     with tempfile.TemporaryDirectory() as data_dir:
-        for cpu in args.cpus:
-            runs = [timed_train(args.algo, args.env, args.epochs, cpu, data_dir)
-                    for _ in range(args.repeats)]
-            wall = statistics.median(r[0] for r in runs)
-            rate = statistics.median(r[1] for r in runs)
-            rss = max(r[2] for r in runs)
-            results[cpu] = rate
-            print(f"{args.algo} --cpu {cpu}, {args.epochs} epochs: wall {wall:.1f} s "
-                  f"(runs: {', '.join(f'{r[0]:.1f}' for r in runs)}), "
-                  f"{rate:,.0f} steps/s = raw env rate / {raw / rate:.1f}, peak RSS {rss:.0f} MB")
+        for _ in range(args.repeats):  # interleaved, so drift in machine load hits all alike
+            for cpu in args.cpus:
+                runs[cpu].append(timed_train(args.algo, args.env, args.epochs, cpu, data_dir))
+    results = {}
+    for cpu, rs in runs.items():
+        wall = statistics.median(r[0] for r in rs)
+        rate = statistics.median(r[1] for r in rs)
+        results[cpu] = rate
+        print(f"{args.algo} --cpu {cpu}, {args.epochs} epochs: wall {wall:.1f} s "
+              f"(runs: {', '.join(f'{r[0]:.1f}' for r in rs)}), {rate:,.0f} steps/s "
+              f"= raw env rate / {raw / rate:.1f}; peak RSS {max(r[2] for r in rs):.0f} MB; "
+              f"{statistics.median(r[3] for r in rs):.1f} policy steps per epoch")
     if 1 in results:
         for cpu, rate in results.items():
             if cpu != 1:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import os
 import shutil
+import signal
 import subprocess
 import sys
 from functools import cache
@@ -66,20 +67,24 @@ def mpi_fork(n: int) -> None:
     """Re-launch the current script under ``mpiexec -n n`` and exit when it ends.
 
     Call it first thing in a script. With ``n <= 1``, or inside a process that
-    was already launched this way, it does nothing. The parent waits for the
-    children even on Ctrl-C, so they can save their work before the shell
+    was already launched this way, it does nothing. The parent passes Ctrl-C on
+    and waits for the children, so they can save their work before the shell
     prompt comes back.
     """
     if n <= 1 or os.environ.get("SPINUP_LITE_IN_MPI") == "1":
         return
     env = dict(os.environ, SPINUP_LITE_IN_MPI="1", OMP_NUM_THREADS="1", MKL_NUM_THREADS="1")
     cmd = [find_mpiexec(), "-n", str(n), sys.executable, *sys.argv]
-    proc = subprocess.Popen(cmd, env=env)
+    # mpiexec runs in a session of its own and gets Ctrl-C from us, once: it forwards it to
+    # the workers, which save and exit. (Left in the terminal's process group, mpiexec and
+    # the workers each get the signal directly and can race into a hang.) The workers
+    # never read stdin.
+    proc = subprocess.Popen(cmd, env=env, stdin=subprocess.DEVNULL, start_new_session=True)
     while True:
         try:
             sys.exit(proc.wait())
         except KeyboardInterrupt:
-            continue  # the children got the same Ctrl-C; let them finish saving
+            proc.send_signal(signal.SIGINT)  # a second Ctrl-C makes mpiexec abort at once
 
 
 def mpi_sum(x):
@@ -127,20 +132,24 @@ def mpi_statistics_scalar(x, with_min_and_max: bool = False):
 def mpi_avg_grads(module: torch.nn.Module) -> None:
     """Replace each parameter's gradient by its average over all processes (in place).
 
-    All gradients travel in one flat message, not one message per tensor.
+    All gradients travel in one flat float32 message, not one message per tensor.
     """
-    if _comm() is None:
+    comm = _comm()
+    if comm is None:
         return
-    params = [p for p in module.parameters() if p.grad is not None]
-    if not params:
+    grads = [p.grad for p in module.parameters() if p.grad is not None]
+    if not grads:
         return
-    flat = torch.cat([p.grad.reshape(-1) for p in params]).numpy()
-    flat = mpi_avg(flat).astype(np.float32)
+    flat = torch.cat([g.reshape(-1) for g in grads])
+    buf = flat.numpy()
+    from mpi4py import MPI
+
+    comm.Allreduce(MPI.IN_PLACE, buf, op=MPI.SUM)
+    flat /= comm.Get_size()
     offset = 0
-    for p in params:
-        n = p.grad.numel()
-        p.grad.copy_(torch.from_numpy(flat[offset : offset + n]).view_as(p.grad))
-        offset += n
+    for g in grads:
+        g.copy_(flat[offset : offset + g.numel()].view_as(g))
+        offset += g.numel()
 
 
 def sync_params(module: torch.nn.Module) -> None:

@@ -6,6 +6,7 @@ import subprocess
 import sys
 import time
 
+import pytest
 import torch
 
 from .helpers import ROOT, TINY, run_script, script_env
@@ -141,42 +142,22 @@ def test_hidden_sizes_in_both_spellings(workdir):
         assert ckpt["ac_kwargs"]["hidden_sizes"] == [16, 8]
 
 
-def test_ctrl_c_keeps_progress_and_the_latest_model(workdir):
-    cmd = [
-        sys.executable,
-        str(TRAIN),
-        "--env",
-        "CartPole-v1",
-        "--algo",
-        "ppo",
-        "--exp_name",
-        "cc",
-        "--impl",
-        "solutions",
-        "--steps_per_epoch",
-        "400",
-        "--epochs",
-        "10000",
-        "--train_pi_iters",
-        "5",
-        "--train_v_iters",
-        "5",
-    ]
-    proc = subprocess.Popen(
-        cmd,
-        cwd=workdir,
-        env=script_env(),
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
+@pytest.mark.parametrize("cpu", [1, pytest.param(2, marks=pytest.mark.mpi)])
+def test_ctrl_c_keeps_progress_and_the_latest_model(workdir, cpu):
+    cmd = [sys.executable, str(TRAIN), "--env", "CartPole-v1", "--algo", "ppo",
+           "--exp_name", "cc", "--impl", "solutions", "--steps_per_epoch", "400",
+           "--epochs", "10000", "--train_pi_iters", "5", "--train_v_iters", "5",
+           "--cpu", str(cpu)]  # fmt: skip
+    # A session of its own, so that the Ctrl-C reaches every process, as from a terminal.
+    proc = subprocess.Popen(cmd, cwd=workdir, env=script_env(), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True)
     progress = workdir / "data" / "cc" / "cc_s0" / "progress.txt"
     deadline = time.time() + 120
     while time.time() < deadline:
         if progress.exists() and len(progress.read_text().splitlines()) >= 3:
             break
         time.sleep(0.2)
-    proc.send_signal(signal.SIGINT)
+    os.killpg(proc.pid, signal.SIGINT)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     assert "Interrupted after" in err and "model.pt" in err
