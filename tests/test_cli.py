@@ -152,13 +152,17 @@ def test_ctrl_c_keeps_progress_and_the_latest_model(workdir, cpu):
     proc = subprocess.Popen(cmd, cwd=workdir, env=script_env(), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True)
     progress = workdir / "data" / "cc" / "cc_s0" / "progress.txt"
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if progress.exists() and len(progress.read_text().splitlines()) >= 3:
-            break
-        time.sleep(0.2)
-    os.killpg(proc.pid, signal.SIGINT)
-    out, err = proc.communicate(timeout=60)
+    try:
+        deadline = time.time() + 120
+        while time.time() < deadline:
+            if progress.exists() and len(progress.read_text().splitlines()) >= 3:
+                break
+            time.sleep(0.2)
+        os.killpg(proc.pid, signal.SIGINT)
+        out, err = proc.communicate(timeout=60)
+    finally:  # never leave a 10000-epoch run behind
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
     assert proc.returncode == 130, err
     assert "Interrupted after" in err and "model.pt" in err
     rows = progress.read_text().splitlines()
