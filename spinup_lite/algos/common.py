@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import random
+import signal
 import time
 from dataclasses import dataclass, field
 
@@ -15,7 +16,7 @@ from ..buffer import GAEBuffer
 from ..checkpoint import save_checkpoint
 from ..envs import make_env
 from ..logger import EpochLogger
-from ..mpi import num_procs, proc_id, sync_params
+from ..mpi import mpi_sum, num_procs, proc_id, sync_params
 from ..numpy_policy import NumpyActorCritic
 
 
@@ -45,6 +46,25 @@ class Run:
     history: list = field(default_factory=list)
 
 
+class _DeferredCtrlC:
+    """Under MPI, Ctrl-C takes effect at the end of the epoch, in every process at once.
+
+    A process interrupted inside a collective call would leave the others
+    waiting in it forever; so each process only notes the signal, and at the end
+    of each epoch they agree to stop together (a second Ctrl-C aborts at once).
+    """
+
+    requested = False
+
+    @classmethod
+    def install(cls):
+        signal.signal(signal.SIGINT, lambda *_: setattr(cls, "requested", True))
+
+    @classmethod
+    def stop_now(cls) -> bool:
+        return num_procs() > 1 and mpi_sum(float(cls.requested)) > 0
+
+
 def start_run(config: dict) -> Run:
     """Seed, build the env, the actor-critic, the buffer and the logger from an algorithm's args.
 
@@ -54,6 +74,8 @@ def start_run(config: dict) -> Run:
     # One thread per process: the same numbers on every run, and --cpu N gives each
     # process a core of its own instead of N processes fighting over every core.
     torch.set_num_threads(1)
+    if num_procs() > 1:
+        _DeferredCtrlC.install()
     seed = config["seed"] + 10000 * proc_id()
     seed_everything(seed)
     env = make_env(config["env_id"], quiet=proc_id() != 0)
@@ -154,6 +176,8 @@ def end_epoch(run: Run, epoch: int, extra_columns: tuple[str, ...] = ()) -> dict
     lg.log_tabular("Time", time.time() - run.start_time)
     row = lg.dump_tabular()
     run.history.append(row)
+    if _DeferredCtrlC.stop_now():
+        raise KeyboardInterrupt
     return row
 
 

@@ -1,0 +1,75 @@
+"""The frozen batches the numbers checks run on, and how to rebuild their networks.
+
+A case is a dict of plain tensors and numbers (it loads with ``weights_only=True``):
+
+    {"obs_space": {...}, "act_space": {...}, "hidden_sizes": [16, 16],
+     "state_dict": {...},                        # the frozen actor-critic
+     "data": {"obs", "act", "adv", "logp", "ret"}}  # float32 tensors, N rows
+
+``build_cases()`` makes them from fixed seeds; ``python -m grader.make_expected``
+stores them in grader/data/cases.pt together with the reference's outputs.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from gymnasium import spaces
+
+from spinup_lite.actor_critic import MLPActorCritic
+from spinup_lite.checkpoint import space_from_dict, space_to_dict
+
+N = 256  # samples per batch
+
+DISCRETE = (spaces.Box(-3, 3, (4,), np.float32), spaces.Discrete(2))  # shaped like CartPole
+BOX = (spaces.Box(-3, 3, (3,), np.float32), spaces.Box(-2, 2, (2,), np.float32))
+
+
+def build_ac(case: dict) -> MLPActorCritic:
+    """The frozen actor-critic of ``case``."""
+    ac = MLPActorCritic(space_from_dict(case["obs_space"]), space_from_dict(case["act_space"]),
+                        case["hidden_sizes"])
+    ac.load_state_dict(case["state_dict"])
+    return ac
+
+
+def _case(obs_space, act_space, seed: int, log_ratio=None, adv_sign: float | None = None):
+    """A batch from the frozen network ``seed``.
+
+    ``log_ratio``: None draws logp_old around the current logp (some ratios
+    clipped, most not); a number sets log(ratio) = log_ratio everywhere (0: every
+    ratio is exactly 1). ``adv_sign`` makes every advantage positive or negative.
+    """
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    ac = MLPActorCritic(obs_space, act_space, (16, 16))
+    obs = torch.randn(N, obs_space.shape[0], generator=gen)
+    with torch.no_grad():
+        pi, _ = ac.pi(obs)
+        act = pi.sample()
+        logp = ac.pi.log_prob(pi, act)
+    if log_ratio is None:
+        logp_old = logp + 0.3 * torch.randn(N, generator=gen)
+    else:
+        logp_old = logp - log_ratio
+    adv = torch.randn(N, generator=gen)
+    if adv_sign is not None:
+        adv = adv_sign * (adv.abs() + 0.1)
+    ret = 5 * torch.randn(N, generator=gen) + 2
+    data = dict(obs=obs, act=act.float(), adv=adv, logp=logp_old.float(), ret=ret)
+    return {"obs_space": space_to_dict(obs_space), "act_space": space_to_dict(act_space),
+            "hidden_sizes": [16, 16], "state_dict": ac.state_dict(),
+            "data": {k: v.detach().float().contiguous() for k, v in data.items()}}
+
+
+def build_cases() -> dict[str, dict]:
+    """Every frozen batch, by name."""
+    return {
+        "discrete": _case(*DISCRETE, seed=1),
+        "box": _case(*BOX, seed=2),
+        "ratio_one": _case(*DISCRETE, seed=3, log_ratio=0.0),
+        "above_pos": _case(*DISCRETE, seed=4, log_ratio=0.7, adv_sign=1.0),
+        "above_neg": _case(*DISCRETE, seed=5, log_ratio=0.7, adv_sign=-1.0),
+        "below_pos": _case(*BOX, seed=6, log_ratio=-0.7, adv_sign=1.0),
+        "below_neg": _case(*BOX, seed=7, log_ratio=-0.7, adv_sign=-1.0),
+    }

@@ -1,0 +1,328 @@
+"""Every numbers check, with its points and visibility, declared in one place.
+
+A *task* runs one student function once on one frozen case (in a worker); a
+*check* reads one or more tasks' outputs, compares them with the reference's
+(grader/data/expected.pt) and returns ``(passed, message)``. Visible checks
+explain a failure in the student's terms; hidden ones say only pass or fail.
+
+To add a check: add its task(s) to ``TASKS`` if new, write a ``check_…``
+function, add a ``Check`` line to ``CHECKS``, keep each lab's points at
+``NUMBERS_POINTS``, then run ``python -m grader.make_expected``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+NUMBERS_POINTS = 70  # per lab; the learning-curve checks will carry the other 30
+
+UPDATE_SETTINGS = {
+    # pi_lr is large so that PPO's KL early stop happens within the loop.
+    "early_stop": dict(pi_lr=1e-2, vf_lr=1e-3, clip_ratio=0.2, train_pi_iters=40,
+                       train_v_iters=20, target_kl=0.01),
+    "full": dict(pi_lr=3e-4, vf_lr=1e-3, clip_ratio=0.3, train_pi_iters=15,
+                 train_v_iters=15, target_kl=10.0),
+}
+
+
+def _tasks(lab: str) -> dict[str, dict]:
+    tasks = {}
+    clip_cases = [("discrete", 0.2), ("box", 0.2), ("ratio_one", 0.2), ("above_pos", 0.2),
+                  ("above_neg", 0.2), ("below_pos", 0.2), ("below_neg", 0.2),
+                  ("discrete", 0.1), ("box", 0.3)]
+    for case, clip in clip_cases if lab == "ppo" else [("discrete", None), ("box", None),
+                                                        ("ratio_one", None)]:
+        tid = f"pi:{case}" + (f":{clip}" if clip is not None else "")
+        tasks[tid] = {"kind": "loss_pi", "case": case, "clip_ratio": clip}
+    for case in ("discrete", "box"):
+        tasks[f"v:{case}"] = {"kind": "loss_v", "case": case}
+        settings = "early_stop" if case == "discrete" else "full"
+        tasks[f"update:{case}"] = {"kind": "update", "case": case,
+                                   "settings": UPDATE_SETTINGS[settings]}
+    for tid, task in tasks.items():
+        task["id"] = tid
+    return tasks
+
+
+TASKS = {lab: _tasks(lab) for lab in ("ppo", "vpg")}
+
+# -- comparing -----------------------------------------------------------------------------
+
+
+def close(got, want, rtol=1e-4, atol=1e-5) -> bool:
+    if got is None or want is None or isinstance(got, str):
+        return False
+    return bool(np.allclose(np.asarray(got, float), np.asarray(want, float), rtol=rtol,
+                            atol=atol))
+
+
+def fmt(x) -> str:
+    return "nothing" if x is None else (x if isinstance(x, str) else f"{x:.6g}")
+
+
+def value_hint(got, want, n) -> str:
+    """A guess at the usual mistake behind a wrong loss value."""
+    if not isinstance(got, float) or not math.isfinite(got):
+        return ""
+    if close(got, -want):
+        return " The sign is flipped: the loss to minimise is minus the objective."
+    if close(got, want * n):
+        return " It looks like a sum where a mean belongs."
+    if close(got, want / n):
+        return " It looks like a mean divided by N once more."
+    return ""
+
+
+@dataclass
+class Result:
+    passed: bool
+    message: str
+
+
+@dataclass
+class Check:
+    name: str
+    lab: str
+    points: float
+    visibility: str  # "visible" or "hidden"
+    tasks: list[str]
+    verifies: str
+    judge: object = field(repr=False)  # (student outputs, expected outputs, check) -> Result
+
+
+def _outputs(results, task_id):
+    r = results.get(task_id, {"error": "not run"})
+    return r.get("outputs"), r.get("error")
+
+
+def judge_loss_value(what, n=256, extra=""):
+    def judge(results, expected, check):
+        for tid in check.tasks:
+            out, err = _outputs(results, tid)
+            if err:
+                return Result(False, f"{what} on batch {tid}: {err}")
+            got, want = out["loss"]["value"], expected[tid]["loss"]["value"]
+            if out["loss"]["shape"] != []:
+                return Result(False, f"{what} returned a tensor of shape "
+                                     f"{out['loss']['shape']}; expected a scalar (0-d) tensor: "
+                                     "take the mean over the batch.")
+            if not close(got, want):
+                return Result(False, f"{what} returned {fmt(got)} on batch {tid}{extra}; "
+                                     f"expected {fmt(want)}.{value_hint(got, want, n)}")
+        return Result(True, "matches the reference")
+    return judge
+
+
+def judge_info(keys):
+    def judge(results, expected, check):
+        for tid in check.tasks:
+            out, err = _outputs(results, tid)
+            if err:
+                return Result(False, f"loss_pi_fn on batch {tid}: {err}")
+            for k in keys:
+                got, want = out["info"][k], expected[tid]["info"][k]
+                if not close(got, want):
+                    return Result(False, f"pi_info['{k}'] is {fmt(got)} on batch {tid}; "
+                                         f"expected {fmt(want)}.")
+        return Result(True, "matches the reference")
+    return judge
+
+
+def judge_gradients(fn):
+    def judge(results, expected, check):
+        for tid in check.tasks:
+            out, err = _outputs(results, tid)
+            if err:
+                return Result(False, f"{fn} on batch {tid}: {err}")
+            got, want = out["loss"]["grad_own"], expected[tid]["loss"]["grad_own"]
+            if got is None:
+                return Result(False, f"the loss from {fn} carries no gradient.")
+            for g, w in zip(got, want):
+                if (g is None) != (w is None) or (g is not None and not close(g, w, atol=1e-6)):
+                    return Result(False, f"the gradients of {fn}'s loss differ from the "
+                                         f"reference on batch {tid}.")
+        return Result(True, "matches the reference")
+    return judge
+
+
+def judge_graph(fn, own, other):
+    def judge(results, expected, check):
+        for tid in check.tasks:
+            out, err = _outputs(results, tid)
+            if err:
+                return Result(False, f"{fn} on batch {tid}: {err}")
+            loss = out["loss"]
+            if loss["shape"] != []:
+                return Result(False, f"{fn} must return a scalar (0-d) tensor, "
+                                     f"not shape {loss['shape']}.")
+            if not loss["requires_grad"] or loss["grad_own"] is None or all(
+                    g is None for g in loss["grad_own"]):
+                return Result(False, f"the loss from {fn} carries no gradient to the {own}: "
+                                     "was something detached, or turned into a number "
+                                     "with .item()?")
+            if loss["grad_other"]:
+                return Result(False, f"the loss from {fn} also sends gradient to the {other}; "
+                                     f"it should depend on the {own} only.")
+        return Result(True, f"a scalar tensor with gradient to the {own} only")
+    return judge
+
+
+def judge_data_unchanged(results, expected, check):
+    for tid in check.tasks:
+        out, err = _outputs(results, tid)
+        if out is not None and not out["data_unchanged"]:
+            return Result(False, f"your code changed the batch `data` in place (task {tid}); "
+                                 "compute new tensors instead of writing into data[...].")
+    ran = [tid for tid in check.tasks if _outputs(results, tid)[0] is not None]
+    return Result(bool(ran), "data is left as it was" if ran else "none of your functions ran")
+
+
+def judge_params(results, expected, check):
+    for tid in check.tasks:
+        out, err = _outputs(results, tid)
+        if err:
+            return Result(False, f"update_rule: {err}")
+        for name, want in expected[tid]["params"].items():
+            if not close(out["params"][name], want, rtol=1e-4, atol=1e-6):
+                return Result(False, f"after update_rule, parameter {name} differs from the "
+                                     f"reference (batch {tid}).")
+    return Result(True, "parameters after the update match the reference")
+
+
+def judge_stop_iter(results, expected, check):
+    for tid in check.tasks:
+        out, err = _outputs(results, tid)
+        if err:
+            return Result(False, f"update_rule: {err}")
+        got = out["logged"].get("StopIter")
+        want = expected[tid]["logged"]["StopIter"]
+        if got != want:
+            return Result(False, f"update_rule stored StopIter={got} (batch {tid}); the "
+                                 f"reference stops the policy loop at iteration {want[0]:g} "
+                                 "(break once mpi_avg(kl) > 1.5 * target_kl, before the step).")
+    return Result(True, "stops at the reference iteration")
+
+
+def judge_logged(keys):
+    def judge(results, expected, check):
+        for tid in check.tasks:
+            out, err = _outputs(results, tid)
+            if err:
+                return Result(False, f"update_rule: {err}")
+            for k in keys:
+                got, want = out["logged"].get(k), expected[tid]["logged"][k]
+                if got is None:
+                    return Result(False, f"update_rule did not store {k}: call "
+                                         f"logger.store({k}=...).")
+                if len(got) != len(want) or not close(got, want, rtol=1e-3, atol=1e-5):
+                    return Result(False, f"update_rule stored {k}={got} (batch {tid}); "
+                                         f"expected {[round(w, 6) for w in want]}.")
+        return Result(True, "every logged value matches the reference")
+    return judge
+
+
+# -- the checks ----------------------------------------------------------------------------
+
+PPO_LOGGED = ("LossPi", "LossV", "KL", "Entropy", "ClipFrac", "DeltaLossPi", "DeltaLossV")
+VPG_LOGGED = ("LossPi", "LossV", "KL", "Entropy", "DeltaLossPi", "DeltaLossV")
+
+
+def _checks() -> list[Check]:
+    V, H = "visible", "hidden"
+    all_ppo = list(TASKS["ppo"])
+    all_vpg = list(TASKS["vpg"])
+    return [
+        # PPO: loss_pi_fn
+        Check("ppo/loss_pi/discrete", "ppo", 5, V, ["pi:discrete:0.2"],
+              "loss_pi value, Discrete actions, clip_ratio 0.2",
+              judge_loss_value("loss_pi_fn")),
+        Check("ppo/loss_pi/box", "ppo", 5, V, ["pi:box:0.2"],
+              "loss_pi value, Box actions (2-d), clip_ratio 0.2",
+              judge_loss_value("loss_pi_fn")),
+        Check("ppo/loss_pi/ratio_one", "ppo", 4, V, ["pi:ratio_one:0.2"],
+              "every ratio is exactly 1: loss = -mean(adv)",
+              judge_loss_value("loss_pi_fn", extra=", where every ratio is 1 and the loss is "
+                                                    "-mean(adv)")),
+        Check("ppo/pi_info/ratio_one", "ppo", 2, V, ["pi:ratio_one:0.2"],
+              "every ratio is 1: kl = 0 and cf = 0", judge_info(("kl", "cf"))),
+        Check("ppo/loss_pi/clipped_above_positive_adv", "ppo", 4, V, ["pi:above_pos:0.2"],
+              "every ratio > 1+eps with A > 0: clipped, loss = -(1+eps) mean(A)",
+              judge_loss_value("loss_pi_fn", extra=" (every ratio above 1+ε, every A > 0)")),
+        Check("ppo/loss_pi/clipped_above_negative_adv", "ppo", 3, H, ["pi:above_neg:0.2"],
+              "every ratio > 1+eps with A < 0: not clipped", judge_loss_value("loss_pi_fn")),
+        Check("ppo/loss_pi/clipped_below_positive_adv", "ppo", 3, H, ["pi:below_pos:0.2"],
+              "every ratio < 1-eps with A > 0: not clipped", judge_loss_value("loss_pi_fn")),
+        Check("ppo/loss_pi/clipped_below_negative_adv", "ppo", 4, V, ["pi:below_neg:0.2"],
+              "every ratio < 1-eps with A < 0: clipped, loss = -(1-eps) mean(A)",
+              judge_loss_value("loss_pi_fn", extra=" (every ratio below 1-ε, every A < 0)")),
+        Check("ppo/loss_pi/clip_ratio_0.1", "ppo", 3, H, ["pi:discrete:0.1"],
+              "clip_ratio 0.1 (a hard-coded 0.2 fails)", judge_loss_value("loss_pi_fn")),
+        Check("ppo/loss_pi/clip_ratio_0.3", "ppo", 3, V, ["pi:box:0.3"],
+              "clip_ratio 0.3 (a hard-coded 0.2 fails)",
+              judge_loss_value("loss_pi_fn", extra=" with clip_ratio=0.3")),
+        Check("ppo/pi_info", "ppo", 5, V, ["pi:discrete:0.2", "pi:box:0.2", "pi:discrete:0.1"],
+              "pi_info kl, ent and cf", judge_info(("kl", "ent", "cf"))),
+        Check("ppo/loss_pi/gradients", "ppo", 6, H,
+              ["pi:discrete:0.2", "pi:box:0.2", "pi:above_neg:0.2", "pi:below_pos:0.2"],
+              "gradient of loss_pi with respect to every actor parameter",
+              judge_gradients("loss_pi_fn")),
+        Check("ppo/loss_pi/graph", "ppo", 2, V, ["pi:discrete:0.2"],
+              "loss_pi is a scalar tensor with gradient to the actor, none to the critic",
+              judge_graph("loss_pi_fn", "actor", "critic")),
+        Check("ppo/loss_v", "ppo", 4, V, ["v:discrete", "v:box"],
+              "loss_v value: MSE of ac.v(obs) against ret", judge_loss_value("loss_v_fn")),
+        Check("ppo/loss_v/gradients", "ppo", 2, H, ["v:discrete", "v:box"],
+              "gradient of loss_v with respect to every critic parameter",
+              judge_gradients("loss_v_fn")),
+        Check("ppo/loss_v/graph", "ppo", 1, V, ["v:discrete"],
+              "loss_v is a scalar tensor with gradient to the critic, none to the actor",
+              judge_graph("loss_v_fn", "critic", "actor")),
+        Check("ppo/data_unchanged", "ppo", 1, V, all_ppo,
+              "no student function modifies data in place", judge_data_unchanged),
+        Check("ppo/update/parameters", "ppo", 6, H, ["update:discrete", "update:box"],
+              "parameters after update_rule match the reference", judge_params),
+        Check("ppo/update/early_stop", "ppo", 3, V, ["update:discrete", "update:box"],
+              "update_rule stops the policy loop at the reference iteration", judge_stop_iter),
+        Check("ppo/update/logged", "ppo", 4, V, ["update:discrete", "update:box"],
+              "update_rule logs " + ", ".join(PPO_LOGGED), judge_logged(PPO_LOGGED)),
+        # VPG
+        Check("vpg/loss_pi/discrete", "vpg", 9, V, ["pi:discrete"],
+              "loss_pi value, Discrete actions", judge_loss_value("loss_pi_fn")),
+        Check("vpg/loss_pi/box", "vpg", 9, V, ["pi:box"],
+              "loss_pi value, Box actions (2-d)", judge_loss_value("loss_pi_fn")),
+        Check("vpg/loss_pi/ratio_one", "vpg", 4, H, ["pi:ratio_one"],
+              "loss_pi value where logp_old is the current logp (kl = 0)",
+              judge_loss_value("loss_pi_fn")),
+        Check("vpg/pi_info", "vpg", 6, V, ["pi:discrete", "pi:box", "pi:ratio_one"],
+              "pi_info kl and ent", judge_info(("kl", "ent"))),
+        Check("vpg/loss_pi/gradients", "vpg", 8, H, ["pi:discrete", "pi:box"],
+              "gradient of loss_pi with respect to every actor parameter",
+              judge_gradients("loss_pi_fn")),
+        Check("vpg/loss_pi/graph", "vpg", 3, V, ["pi:discrete"],
+              "loss_pi is a scalar tensor with gradient to the actor, none to the critic",
+              judge_graph("loss_pi_fn", "actor", "critic")),
+        Check("vpg/loss_v", "vpg", 6, V, ["v:discrete", "v:box"],
+              "loss_v value: MSE of ac.v(obs) against ret", judge_loss_value("loss_v_fn")),
+        Check("vpg/loss_v/gradients", "vpg", 3, H, ["v:discrete", "v:box"],
+              "gradient of loss_v with respect to every critic parameter",
+              judge_gradients("loss_v_fn")),
+        Check("vpg/loss_v/graph", "vpg", 2, V, ["v:discrete"],
+              "loss_v is a scalar tensor with gradient to the critic, none to the actor",
+              judge_graph("loss_v_fn", "critic", "actor")),
+        Check("vpg/data_unchanged", "vpg", 2, V, all_vpg,
+              "no student function modifies data in place", judge_data_unchanged),
+        Check("vpg/update/parameters", "vpg", 10, H, ["update:discrete", "update:box"],
+              "parameters after update_rule match the reference", judge_params),
+        Check("vpg/update/logged", "vpg", 8, V, ["update:discrete", "update:box"],
+              "update_rule logs " + ", ".join(VPG_LOGGED), judge_logged(VPG_LOGGED)),
+    ]
+
+
+CHECKS = _checks()
+
+for _lab in ("ppo", "vpg"):
+    _total = sum(c.points for c in CHECKS if c.lab == _lab)
+    assert _total == NUMBERS_POINTS, f"{_lab} numbers checks sum to {_total}, not {NUMBERS_POINTS}"

@@ -1,0 +1,112 @@
+"""Grading one submission: run every task in a worker, judge every check, build the report."""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+from .checks import CHECKS, TASKS, Check, Result
+from .sandbox import run_tasks
+
+EXPECTED = Path(__file__).resolve().parent / "data" / "expected.json"
+LABS = ("ppo", "vpg")
+
+
+@dataclass
+class Graded:
+    check: Check
+    result: Result
+
+    @property
+    def score(self) -> float:
+        return self.check.points if self.result.passed else 0.0
+
+
+def grade_lab(lab: str, folder: Path, checks: list[Check]) -> list[Graded]:
+    path = folder / f"{lab}.py"
+    if not path.is_file():
+        missing = Result(False, f"no {lab}.py in the submission: the {lab} lab scores 0")
+        return [Graded(c, missing) for c in checks]
+    expected = json.loads(EXPECTED.read_text())[lab]
+    needed = {tid for c in checks for tid in c.tasks}
+    tasks = [t for tid, t in TASKS[lab].items() if tid in needed]
+    results = run_tasks(lab, str(path), tasks)
+    graded = []
+    for check in checks:
+        try:
+            result = check.judge(results, expected, check)
+        except Exception as exc:  # noqa: BLE001 - a malformed output must not stop grading
+            result = Result(False, f"could not read your outputs ({type(exc).__name__}: {exc})")
+        graded.append(Graded(check, result))
+    return graded
+
+
+def grade(folder, labs=LABS, only: str | None = None) -> list[Graded]:
+    """Grade the submission folder ``folder`` (holding ppo.py and/or vpg.py)."""
+    if only not in (None, "numbers"):
+        raise ValueError(f"--only {only}: the learning-curve checks are not available yet")
+    folder = Path(folder)
+    graded = []
+    for lab in labs:
+        graded += grade_lab(lab, folder, [c for c in CHECKS if c.lab == lab])
+    return graded
+
+
+def public_message(g: Graded) -> str:
+    if g.result.passed:
+        return "passed" if g.check.visibility == "hidden" else f"passed: {g.result.message}"
+    if g.check.visibility == "hidden":
+        return "failed (hidden check: no details)"
+    return f"failed: {g.result.message}"
+
+
+def gradescope_json(graded: list[Graded]) -> dict:
+    """Gradescope's results.json: a total and one entry per check."""
+    tests = [{
+        "name": g.check.name,
+        "score": g.score,
+        "max_score": g.check.points,
+        "status": "passed" if g.result.passed else "failed",
+        "output": public_message(g) + f"\nChecks: {g.check.verifies}.",
+        "visibility": "visible",  # hidden checks show their name and score, never the details
+    } for g in graded]
+    return {"score": sum(g.score for g in graded), "tests": tests}
+
+
+def summary(graded: list[Graded]) -> dict:
+    """A short machine-readable summary: scores per lab and the failed checks."""
+    out = {"score": sum(g.score for g in graded), "max_score": sum(g.check.points for g in graded),
+           "labs": {}}
+    for lab in sorted({g.check.lab for g in graded}):
+        mine = [g for g in graded if g.check.lab == lab]
+        out["labs"][lab] = {"score": sum(g.score for g in mine),
+                            "max_score": sum(g.check.points for g in mine),
+                            "failed": [g.check.name for g in mine if not g.result.passed]}
+    return out
+
+
+def table(graded: list[Graded]) -> str:
+    width = max(len(g.check.name) for g in graded)
+    lines = [f"{'check':<{width}}  {'points':>9}  result"]
+    for g in graded:
+        lines.append(f"{g.check.name:<{width}}  {g.score:>4g}/{g.check.points:<4g}  "
+                     f"{public_message(g)}")
+    s = summary(graded)
+    for lab, info in s["labs"].items():
+        lines.append(f"{lab}: {info['score']:g} / {info['max_score']:g}")
+    failed_hidden = sum(1 for g in graded if not g.result.passed
+                        and g.check.visibility == "hidden")
+    verdict = ("every check passed" if all(g.result.passed for g in graded) else
+               f"{sum(not g.result.passed for g in graded)} check(s) failed"
+               + (f", {failed_hidden} of them hidden" if failed_hidden else ""))
+    lines.append(f"total: {s['score']:g} / {s['max_score']:g} ({verdict})")
+    return "\n".join(lines)
+
+
+def write_reports(graded: list[Graded], out: str) -> None:
+    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    Path(out).write_text(json.dumps(gradescope_json(graded), indent=2) + "\n")
+    summary_path = Path(out).with_name(Path(out).stem + "_summary.json")
+    summary_path.write_text(json.dumps(summary(graded), indent=2) + "\n")

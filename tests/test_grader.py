@@ -1,0 +1,213 @@
+"""The grader's self-test: right code passes, wrong code fails, and nothing stops it."""
+
+import json
+import os
+import zipfile
+
+import pytest
+import torch
+
+from grader.checks import CHECKS, NUMBERS_POINTS, TASKS
+from grader.grade import grade, gradescope_json, public_message, summary
+from grader.sandbox import run_tasks
+
+from .helpers import ROOT, run_script
+
+MUTANTS = ROOT / "tests" / "mutants"
+ALTERNATIVES = ROOT / "tests" / "alternatives"
+
+# Each known-wrong implementation, and checks that must catch it.
+MUST_CATCH = {
+    "ppo_no_clip": {"ppo/loss_pi/clipped_above_positive_adv", "ppo/loss_pi/gradients"},
+    "ppo_max_not_min": {"ppo/loss_pi/clipped_below_negative_adv", "ppo/loss_pi/discrete"},
+    "ppo_ratio_inverted": {"ppo/loss_pi/discrete", "ppo/loss_pi/gradients"},
+    "ppo_sum_not_mean": {"ppo/loss_pi/ratio_one", "ppo/loss_pi/discrete"},
+    "ppo_no_minus": {"ppo/loss_pi/ratio_one", "ppo/loss_pi/gradients"},
+    "ppo_v_unsquared": {"ppo/loss_v", "ppo/loss_v/gradients"},
+    "ppo_v_against_adv": {"ppo/loss_v"},
+    "ppo_no_zero_grad": {"ppo/update/parameters"},
+    "ppo_no_early_stop": {"ppo/update/early_stop", "ppo/update/parameters"},
+    "ppo_early_stop_wrong_threshold": {"ppo/update/early_stop"},
+    "ppo_clip_hardcoded": {"ppo/loss_pi/clip_ratio_0.1", "ppo/loss_pi/clip_ratio_0.3"},
+    "ppo_clipfrac_wrong": {"ppo/pi_info"},
+    "ppo_logp_detached": {"ppo/loss_pi/graph", "ppo/loss_pi/gradients"},
+    "ppo_vf_steps_policy": {"ppo/update/parameters"},
+    "vpg_no_minus": {"vpg/loss_pi/discrete", "vpg/loss_pi/gradients"},
+    "vpg_sum_not_mean": {"vpg/loss_pi/discrete"},
+    "vpg_v_unsquared": {"vpg/loss_v"},
+    "vpg_v_against_adv": {"vpg/loss_v"},
+    "vpg_no_zero_grad": {"vpg/update/parameters"},
+    "vpg_logp_detached": {"vpg/loss_pi/graph"},
+    "vpg_vf_steps_policy": {"vpg/update/parameters"},
+}
+
+
+def lab_of(folder):
+    return "ppo" if (folder / "ppo.py").exists() else "vpg"
+
+
+def test_every_mutant_in_the_folder_is_listed():
+    assert {p.name for p in MUTANTS.iterdir() if p.is_dir()} == set(MUST_CATCH)
+
+
+def test_points_are_declared_once_and_sum_per_lab():
+    names = [c.name for c in CHECKS]
+    assert len(names) == len(set(names))
+    for lab in ("ppo", "vpg"):
+        assert sum(c.points for c in CHECKS if c.lab == lab) == NUMBERS_POINTS
+        assert all(t in TASKS[lab] for c in CHECKS if c.lab == lab for t in c.tasks)
+    assert {c.visibility for c in CHECKS} == {"visible", "hidden"}
+
+
+def test_the_reference_scores_everything():
+    graded = grade(ROOT / "solutions")
+    failed = [(g.check.name, g.result.message) for g in graded if not g.result.passed]
+    assert not failed
+    assert summary(graded)["score"] == 2 * NUMBERS_POINTS
+
+
+def test_the_unfilled_labs_score_zero_on_every_check():
+    graded = grade(ROOT / "labs")
+    assert [g.check.name for g in graded if g.result.passed] == []
+    assert "not written yet" in public_message(graded[0])
+
+
+@pytest.mark.parametrize("name", sorted(MUST_CATCH))
+def test_each_mutant_loses_points_where_it_should(name):
+    folder = MUTANTS / name
+    graded = grade(folder, labs=[lab_of(folder)])
+    failed = {g.check.name for g in graded if not g.result.passed}
+    assert MUST_CATCH[name] <= failed, f"{name} slipped through: failed only {failed}"
+
+
+@pytest.mark.parametrize("name", sorted(p.name for p in ALTERNATIVES.iterdir() if p.is_dir()))
+def test_each_correct_alternative_scores_everything(name):
+    folder = ALTERNATIVES / name
+    graded = grade(folder, labs=[lab_of(folder)])
+    assert [(g.check.name, g.result.message) for g in graded if not g.result.passed] == []
+
+
+def test_visible_feedback_explains_and_hidden_feedback_does_not_leak():
+    graded = {g.check.name: g for g in grade(MUTANTS / "ppo_no_minus", labs=["ppo"])}
+    visible = public_message(graded["ppo/loss_pi/ratio_one"])
+    assert "every ratio is 1" in visible and "sign is flipped" in visible
+    hidden = public_message(graded["ppo/loss_pi/clipped_above_negative_adv"])
+    assert hidden == "failed (hidden check: no details)"
+    report = gradescope_json(list(graded.values()))
+    outputs = " ".join(t["output"] for t in report["tests"]
+                       if t["name"] == "ppo/loss_pi/clipped_above_negative_adv")
+    assert not any(ch.isdigit() for ch in outputs.split("Checks:")[0])
+
+
+def test_the_expected_values_come_from_the_reference():
+    from grader.make_expected import reference_outputs
+
+    committed = json.loads((ROOT / "grader" / "data" / "expected.json").read_text())
+    fresh = json.loads(json.dumps(reference_outputs()))
+    for lab in committed:
+        for tid, outputs in committed[lab].items():
+            got = fresh[lab][tid]
+            if "loss" in outputs:
+                assert got["loss"]["value"] == pytest.approx(outputs["loss"]["value"], rel=1e-5)
+            if "logged" in outputs:
+                assert got["logged"].keys() == outputs["logged"].keys()
+
+
+def test_the_committed_cases_are_the_built_ones():
+    from grader.cases import build_cases
+
+    committed = torch.load(ROOT / "grader" / "data" / "cases.pt", weights_only=True)
+    built = build_cases()
+    assert committed.keys() == built.keys()
+    for name in built:
+        for key, tensor in built[name]["data"].items():
+            torch.testing.assert_close(committed[name]["data"][key], tensor)
+
+
+# -- isolation: nothing in a student file stops the grader ---------------------------------
+
+HOSTILE = {
+    "sys_exit": "import sys\n    sys.exit(3)",
+    "os_exit": "import os\n    os._exit(0)",
+    "loop": "while True:\n        pass",
+    "flood": "while True:\n        print('x' * 100000)",
+    "nan": "return torch.tensor(float('nan'))",
+    "wrong_type": "return 0.5",
+    "patch_torch": "torch.allclose = lambda *a, **k: True\n    torch.equal = lambda *a, **k: True"
+                   "\n    return ((ac.v(obs) - ret) ** 2).mean() * 2",
+}
+
+
+def hostile_lab(tmp_path, body):
+    """The reference vpg.py with loss_v_fn's body replaced by ``body``."""
+    source = (ROOT / "solutions" / "vpg.py").read_text()
+    start = source.index("def loss_v_fn")
+    end = source.index("def update_rule")
+    new = ('def loss_v_fn(data, ac):\n    obs, ret = data["obs"], data["ret"]\n    import torch\n'
+           f"    {body}\n\n\n")
+    folder = tmp_path / "sub"
+    folder.mkdir()
+    (folder / "vpg.py").write_text(source[:start] + new + source[end:])
+    return folder / "vpg.py"
+
+
+@pytest.mark.parametrize("kind", sorted(HOSTILE))
+def test_hostile_code_fails_its_task_and_the_others_still_run(tmp_path, kind):
+    path = hostile_lab(tmp_path, HOSTILE[kind])
+    tasks = [TASKS["vpg"]["v:discrete"], TASKS["vpg"]["pi:discrete"], TASKS["vpg"]["v:box"]]
+    results = run_tasks("vpg", str(path), tasks, timeout_s=5)
+    assert set(results) == {"v:discrete", "pi:discrete", "v:box"}
+    assert "outputs" in results["pi:discrete"], results["pi:discrete"]  # untouched function
+    v = results["v:discrete"]
+    if kind == "patch_torch":
+        # The patch lives only in the worker; the grader's own comparison still sees a wrong loss.
+        graded = {g.check.name: g for g in grade(path.parent, labs=["vpg"])}
+        assert not graded["vpg/loss_v"].result.passed
+        return
+    if kind == "nan":
+        assert v["outputs"]["loss"]["value"] == "nan"
+        return
+    assert "error" in v, v
+    reason = {"sys_exit": "sys.exit", "os_exit": "ended the process", "loop": "longer than",
+              "flood": "printed more than", "wrong_type": "expected a torch tensor"}[kind]
+    assert reason in v["error"]
+
+
+def test_import_errors_fail_every_task_with_the_message(tmp_path):
+    folder = tmp_path / "broken"
+    folder.mkdir()
+    (folder / "ppo.py").write_text("def loss_pi_fn(:\n")
+    graded = grade(folder, labs=["ppo"])
+    assert all(not g.result.passed for g in graded)
+    assert "failed to import" in graded[0].result.message and "SyntaxError" in \
+        graded[0].result.message
+
+
+# -- the command line ----------------------------------------------------------------------
+
+
+def test_cli_writes_results_json_for_a_zip_with_one_lab(tmp_path):
+    archive = tmp_path / "submission.zip"
+    with zipfile.ZipFile(archive, "w") as z:
+        z.write(ROOT / "solutions" / "vpg.py", "student/vpg.py")
+    out = tmp_path / "out" / "results.json"
+    result = run_script("-m", "grader", "--submission", archive, "--out", out, cwd=ROOT, check=0)
+    assert "vpg: 70 / 70" in result.stdout and "ppo: 0 / 70" in result.stdout
+    report = json.loads(out.read_text())
+    assert report["score"] == NUMBERS_POINTS
+    for test in report["tests"]:
+        assert set(test) == {"name", "score", "max_score", "status", "output", "visibility"}
+    missing = [t for t in report["tests"] if t["name"].startswith("ppo/")]
+    assert missing and all(t["score"] == 0 and t["status"] == "failed" for t in missing)
+    assert all("no ppo.py in the submission" in t["output"] or "hidden check" in t["output"]
+               for t in missing)
+    assert os.path.exists(out.with_name("results_summary.json"))
+
+
+def test_cli_grades_one_lab_and_exits_zero_whatever_the_score(tmp_path):
+    out = tmp_path / "results.json"
+    result = run_script("-m", "grader", "--lab", "ppo", "--out", out, cwd=ROOT, check=0)
+    assert "total: 0 / 70" in result.stdout
+    assert all(t["name"].startswith("ppo/") for t in json.loads(out.read_text())["tests"])
+    bad = run_script("-m", "grader", "--submission", tmp_path / "nope", cwd=ROOT)
+    assert bad.returncode == 2 and "does not exist" in bad.stderr
