@@ -326,3 +326,10 @@ CHECKS = _checks()
 for _lab in ("ppo", "vpg"):
     _total = sum(c.points for c in CHECKS if c.lab == _lab)
     assert _total == NUMBERS_POINTS, f"{_lab} numbers checks sum to {_total}, not {NUMBERS_POINTS}"
+
+
+def checks_table() -> str:
+    """The Markdown table of every check, as grader/README.md shows it."""
+    rows = ["| check | points | visibility | verifies |", "|---|---|---|---|"]
+    rows += [f"| `{c.name}` | {c.points:g} | {c.visibility} | {c.verifies} |" for c in CHECKS]
+    return "\n".join(rows)

@@ -211,3 +211,31 @@ def test_cli_grades_one_lab_and_exits_zero_whatever_the_score(tmp_path):
     assert all(t["name"].startswith("ppo/") for t in json.loads(out.read_text())["tests"])
     bad = run_script("-m", "grader", "--submission", tmp_path / "nope", cwd=ROOT)
     assert bad.returncode == 2 and "does not exist" in bad.stderr
+
+
+def test_readme_lists_every_check():
+    from grader.checks import checks_table
+
+    assert checks_table() in (ROOT / "grader" / "README.md").read_text()
+
+
+def test_pytest_grader_runs_one_test_per_check():
+    ok = run_script("-m", "pytest", "-q", "-p", "no:cacheprovider", "grader", "--submission",
+                    ROOT / "solutions", cwd=ROOT, check=0)
+    assert f"{len(CHECKS)} passed" in ok.stdout
+    bad = run_script("-m", "pytest", "-q", "-p", "no:cacheprovider", "grader", "-k", "vpg/loss_v",
+                     cwd=ROOT, check=1)
+    assert "not written yet" in bad.stdout
+
+
+def test_gradebook_for_a_folder_of_submissions(tmp_path):
+    subs = tmp_path / "subs"
+    (subs / "alice").mkdir(parents=True)
+    (subs / "alice" / "ppo.py").write_text((ROOT / "solutions" / "ppo.py").read_text())
+    (subs / "alice" / "vpg.py").write_text((ROOT / "solutions" / "vpg.py").read_text())
+    with zipfile.ZipFile(subs / "bob.zip", "w") as z:
+        z.write(ROOT / "labs" / "vpg.py", "vpg.py")
+    run_script("-m", "grader.gradebook", subs, "--out", tmp_path / "graded", cwd=ROOT, check=0)
+    rows = (tmp_path / "graded" / "gradebook.csv").read_text().splitlines()
+    assert rows == ["student,ppo,vpg,total", "alice,70,70,140", "bob,0,0,0"]
+    assert (tmp_path / "graded" / "bob" / "results.json").is_file()
