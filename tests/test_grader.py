@@ -12,9 +12,7 @@ from grader.grade import grade, gradescope_json, public_message, summary
 from grader.sandbox import run_tasks
 
 from .helpers import ROOT, run_script
-
-MUTANTS = ROOT / "tests" / "mutants"
-ALTERNATIVES = ROOT / "tests" / "alternatives"
+from .implementations import ALTERNATIVES, MUTANTS, materialise
 
 # Each known-wrong implementation, and checks that must catch it.
 MUST_CATCH = {
@@ -42,12 +40,8 @@ MUST_CATCH = {
 }
 
 
-def lab_of(folder):
-    return "ppo" if (folder / "ppo.py").exists() else "vpg"
-
-
-def test_every_mutant_in_the_folder_is_listed():
-    assert {p.name for p in MUTANTS.iterdir() if p.is_dir()} == set(MUST_CATCH)
+def test_every_mutant_has_the_checks_that_must_catch_it():
+    assert set(MUTANTS) == set(MUST_CATCH)
 
 
 def test_points_are_declared_once_and_sum_per_lab():
@@ -73,22 +67,21 @@ def test_the_unfilled_labs_score_zero_on_every_check():
 
 
 @pytest.mark.parametrize("name", sorted(MUST_CATCH))
-def test_each_mutant_loses_points_where_it_should(name):
-    folder = MUTANTS / name
-    graded = grade(folder, labs=[lab_of(folder)])
+def test_each_mutant_loses_points_where_it_should(name, tmp_path):
+    graded = grade(materialise(name, tmp_path), labs=[MUTANTS[name][0]])
     failed = {g.check.name for g in graded if not g.result.passed}
     assert MUST_CATCH[name] <= failed, f"{name} slipped through: failed only {failed}"
 
 
-@pytest.mark.parametrize("name", sorted(p.name for p in ALTERNATIVES.iterdir() if p.is_dir()))
-def test_each_correct_alternative_scores_everything(name):
-    folder = ALTERNATIVES / name
-    graded = grade(folder, labs=[lab_of(folder)])
+@pytest.mark.parametrize("name", sorted(ALTERNATIVES))
+def test_each_correct_alternative_scores_everything(name, tmp_path):
+    graded = grade(materialise(name, tmp_path), labs=[ALTERNATIVES[name][0]])
     assert [(g.check.name, g.result.message) for g in graded if not g.result.passed] == []
 
 
-def test_visible_feedback_explains_and_hidden_feedback_does_not_leak():
-    graded = {g.check.name: g for g in grade(MUTANTS / "ppo_no_minus", labs=["ppo"])}
+def test_visible_feedback_explains_and_hidden_feedback_does_not_leak(tmp_path):
+    folder = materialise("ppo_no_minus", tmp_path)
+    graded = {g.check.name: g for g in grade(folder, labs=["ppo"])}
     visible = public_message(graded["ppo/loss_pi/ratio_one"])
     assert "every ratio is 1" in visible and "sign is flipped" in visible
     hidden = public_message(graded["ppo/loss_pi/clipped_above_negative_adv"])
