@@ -59,8 +59,9 @@ def _run_worker(lab, path, tasks_file, results_file, log_file, n_tasks, timeout_
         deadline = time.monotonic() + STARTUP_S + timeout_s
         reason = None
         while True:
-            lines = Path(results_file).read_text().splitlines()
-            complete = lines if Path(results_file).read_text().endswith("\n") else lines[:-1]
+            # Read once: the worker may be halfway through a line; only lines that end
+            # in a newline are complete.
+            complete = Path(results_file).read_text().split("\n")[:-1]
             for line in complete[seen:]:
                 record = json.loads(line)
                 if "import_error" in record:
