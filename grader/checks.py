@@ -230,10 +230,39 @@ PPO_LOGGED = ("LossPi", "LossV", "KL", "Entropy", "ClipFrac", "DeltaLossPi", "De
 VPG_LOGGED = ("LossPi", "LossV", "KL", "Entropy", "DeltaLossPi", "DeltaLossV")
 
 
+V, H = "visible", "hidden"
+
+
+def _shared_checks(lab, grad_tasks, logged, points, update_extra=()) -> list[Check]:
+    """The checks both labs have, with each lab's own points; ``update_extra`` goes
+    between the parameter check and the logging check."""
+    updates = ["update:discrete", "update:box"]
+    return [
+        Check(f"{lab}/loss_pi/gradients", lab, points["pi_grad"], H, grad_tasks,
+              "gradient of loss_pi with respect to every actor parameter",
+              judge_gradients("loss_pi_fn")),
+        Check(f"{lab}/loss_pi/graph", lab, points["pi_graph"], V, grad_tasks[:1],
+              "loss_pi is a scalar tensor with gradient to the actor, none to the critic",
+              judge_graph("loss_pi_fn", "actor", "critic")),
+        Check(f"{lab}/loss_v", lab, points["v"], V, ["v:discrete", "v:box"],
+              "loss_v value: MSE of ac.v(obs) against ret", judge_loss_value("loss_v_fn")),
+        Check(f"{lab}/loss_v/gradients", lab, points["v_grad"], H, ["v:discrete", "v:box"],
+              "gradient of loss_v with respect to every critic parameter",
+              judge_gradients("loss_v_fn")),
+        Check(f"{lab}/loss_v/graph", lab, points["v_graph"], V, ["v:discrete"],
+              "loss_v is a scalar tensor with gradient to the critic, none to the actor",
+              judge_graph("loss_v_fn", "critic", "actor")),
+        Check(f"{lab}/data_unchanged", lab, points["data"], V, list(TASKS[lab]),
+              "no student function modifies data in place", judge_data_unchanged),
+        Check(f"{lab}/update/parameters", lab, points["params"], H, updates,
+              "parameters after update_rule match the reference", judge_params),
+        *update_extra,
+        Check(f"{lab}/update/logged", lab, points["logged"], V, updates,
+              "update_rule logs " + ", ".join(logged), judge_logged(logged)),
+    ]
+
+
 def _checks() -> list[Check]:
-    V, H = "visible", "hidden"
-    all_ppo = list(TASKS["ppo"])
-    all_vpg = list(TASKS["vpg"])
     return [
         # PPO: loss_pi_fn
         Check("ppo/loss_pi/discrete", "ppo", 5, V, ["pi:discrete:0.2"],
@@ -265,29 +294,14 @@ def _checks() -> list[Check]:
               judge_loss_value("loss_pi_fn", extra=" with clip_ratio=0.3")),
         Check("ppo/pi_info", "ppo", 5, V, ["pi:discrete:0.2", "pi:box:0.2", "pi:discrete:0.1"],
               "pi_info kl, ent and cf", judge_info(("kl", "ent", "cf"))),
-        Check("ppo/loss_pi/gradients", "ppo", 6, H,
-              ["pi:discrete:0.2", "pi:box:0.2", "pi:above_neg:0.2", "pi:below_pos:0.2"],
-              "gradient of loss_pi with respect to every actor parameter",
-              judge_gradients("loss_pi_fn")),
-        Check("ppo/loss_pi/graph", "ppo", 2, V, ["pi:discrete:0.2"],
-              "loss_pi is a scalar tensor with gradient to the actor, none to the critic",
-              judge_graph("loss_pi_fn", "actor", "critic")),
-        Check("ppo/loss_v", "ppo", 4, V, ["v:discrete", "v:box"],
-              "loss_v value: MSE of ac.v(obs) against ret", judge_loss_value("loss_v_fn")),
-        Check("ppo/loss_v/gradients", "ppo", 2, H, ["v:discrete", "v:box"],
-              "gradient of loss_v with respect to every critic parameter",
-              judge_gradients("loss_v_fn")),
-        Check("ppo/loss_v/graph", "ppo", 1, V, ["v:discrete"],
-              "loss_v is a scalar tensor with gradient to the critic, none to the actor",
-              judge_graph("loss_v_fn", "critic", "actor")),
-        Check("ppo/data_unchanged", "ppo", 1, V, all_ppo,
-              "no student function modifies data in place", judge_data_unchanged),
-        Check("ppo/update/parameters", "ppo", 6, H, ["update:discrete", "update:box"],
-              "parameters after update_rule match the reference", judge_params),
-        Check("ppo/update/early_stop", "ppo", 3, V, ["update:discrete", "update:box"],
-              "update_rule stops the policy loop at the reference iteration", judge_stop_iter),
-        Check("ppo/update/logged", "ppo", 4, V, ["update:discrete", "update:box"],
-              "update_rule logs " + ", ".join(PPO_LOGGED), judge_logged(PPO_LOGGED)),
+        *_shared_checks(
+            "ppo", ["pi:discrete:0.2", "pi:box:0.2", "pi:above_neg:0.2", "pi:below_pos:0.2"],
+            PPO_LOGGED, dict(pi_grad=6, pi_graph=2, v=4, v_grad=2, v_graph=1, data=1, params=6,
+                             logged=4),
+            update_extra=[Check("ppo/update/early_stop", "ppo", 3, V,
+                                ["update:discrete", "update:box"],
+                                "update_rule stops the policy loop at the reference iteration",
+                                judge_stop_iter)]),
         # VPG
         Check("vpg/loss_pi/discrete", "vpg", 9, V, ["pi:discrete"],
               "loss_pi value, Discrete actions", judge_loss_value("loss_pi_fn")),
@@ -298,26 +312,9 @@ def _checks() -> list[Check]:
               judge_loss_value("loss_pi_fn")),
         Check("vpg/pi_info", "vpg", 6, V, ["pi:discrete", "pi:box", "pi:ratio_one"],
               "pi_info kl and ent", judge_info(("kl", "ent"))),
-        Check("vpg/loss_pi/gradients", "vpg", 8, H, ["pi:discrete", "pi:box"],
-              "gradient of loss_pi with respect to every actor parameter",
-              judge_gradients("loss_pi_fn")),
-        Check("vpg/loss_pi/graph", "vpg", 3, V, ["pi:discrete"],
-              "loss_pi is a scalar tensor with gradient to the actor, none to the critic",
-              judge_graph("loss_pi_fn", "actor", "critic")),
-        Check("vpg/loss_v", "vpg", 6, V, ["v:discrete", "v:box"],
-              "loss_v value: MSE of ac.v(obs) against ret", judge_loss_value("loss_v_fn")),
-        Check("vpg/loss_v/gradients", "vpg", 3, H, ["v:discrete", "v:box"],
-              "gradient of loss_v with respect to every critic parameter",
-              judge_gradients("loss_v_fn")),
-        Check("vpg/loss_v/graph", "vpg", 2, V, ["v:discrete"],
-              "loss_v is a scalar tensor with gradient to the critic, none to the actor",
-              judge_graph("loss_v_fn", "critic", "actor")),
-        Check("vpg/data_unchanged", "vpg", 2, V, all_vpg,
-              "no student function modifies data in place", judge_data_unchanged),
-        Check("vpg/update/parameters", "vpg", 10, H, ["update:discrete", "update:box"],
-              "parameters after update_rule match the reference", judge_params),
-        Check("vpg/update/logged", "vpg", 8, V, ["update:discrete", "update:box"],
-              "update_rule logs " + ", ".join(VPG_LOGGED), judge_logged(VPG_LOGGED)),
+        *_shared_checks(
+            "vpg", ["pi:discrete", "pi:box"], VPG_LOGGED,
+            dict(pi_grad=8, pi_graph=3, v=6, v_grad=3, v_graph=2, data=2, params=10, logged=8)),
     ]
 
 
