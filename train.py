@@ -114,14 +114,17 @@ def completed_epochs(output_dir: str) -> int:
         return 0
 
 
-def check_before_start(args) -> None:
-    """Every check that can fail fast, before any process starts or any file is written."""
+def check_before_start(args):
+    """Every check that can fail fast, before any process starts or any file is written.
+
+    Returns the loaded implementation.
+    """
     try:
         args.env = resolve_env_id(args.env)
     except UnknownEnvError as exc:
         sys.exit(f"error: {exc}")
     try:
-        load_impl(args.algo, args.impl)
+        impl = load_impl(args.algo, args.impl)
     except ImplError as exc:
         sys.exit(f"error: {exc}")
     out = run_dir(args)
@@ -133,6 +136,7 @@ def check_before_start(args) -> None:
                 "or add --overwrite to replace it."
             )
         shutil.rmtree(out)
+    return impl
 
 
 def algo_kwargs(args) -> dict:
@@ -163,12 +167,16 @@ def main(argv=None) -> int:
         args.hid = parse_hidden_sizes(args.hid)
     except argparse.ArgumentTypeError as exc:
         sys.exit(f"error: {exc}")
-    if os.environ.get("SPINUP_LITE_IN_MPI") != "1":
-        check_before_start(args)
+    if os.environ.get("SPINUP_LITE_IN_MPI") == "1":
+        # A worker started by mpi_fork: the parent has checked everything and printed
+        # any notice already.
+        args.env = resolve_env_id(args.env, quiet=True)
+        impl = load_impl(args.algo, args.impl)
+    else:
+        impl = check_before_start(args)
     mpi_fork(args.cpu)
     root = proc_id() == 0
 
-    impl = load_impl(args.algo, args.impl)
     out = run_dir(args)
     try:
         ALGOS[args.algo](impl, **algo_kwargs(args))

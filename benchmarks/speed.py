@@ -27,6 +27,9 @@ import time
 import gymnasium as gym
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, ROOT)
+
+from spinup_lite.plot import read_progress  # noqa: E402
 
 
 def raw_env_rate(env_id: str, steps: int = 100_000) -> float:
@@ -42,27 +45,24 @@ def raw_env_rate(env_id: str, steps: int = 100_000) -> float:
     return steps / (time.perf_counter() - start)
 
 
-def timed_train(algo, env_id, epochs, cpu, data_dir) -> tuple[float, float, float]:
-    """``(wall seconds, training steps/s, peak RSS MB)`` of one ``python train.py`` run."""
+def timed_train(algo, env_id, epochs, cpu, data_dir) -> tuple[float, float, float, float]:
+    """``(wall s, training steps/s, peak RSS MB, policy steps per epoch)`` of one train.py run."""
     name = f"bench_{algo}_cpu{cpu}_{time.monotonic_ns()}"
     cmd = [sys.executable, os.path.join(ROOT, "train.py"), "--env", env_id, "--algo", algo,
            "--exp_name", name, "--impl", "solutions", "--epochs", str(epochs), "--cpu", str(cpu),
            "--data_dir", data_dir, "--no_plot"]
     env = dict(os.environ, MPLBACKEND="Agg")
-    before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     start = time.perf_counter()
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env, cwd=ROOT)
     wall = time.perf_counter() - start
     peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
-    with open(os.path.join(data_dir, name, f"{name}_s0", "progress.txt")) as f:
-        header, *rows = [line.split("\t") for line in f.read().splitlines()]
-    last = dict(zip(header, map(float, rows[-1])))
+    table = read_progress(os.path.join(data_dir, name, f"{name}_s0", "progress.txt"))
     # PPO's policy loop stops early on KL, so runs that learn differently do different
     # amounts of work: report the mean number of policy steps per epoch beside the speed.
-    stop = header.index("StopIter") if "StopIter" in header else None
-    pi_steps = sum(float(r[stop]) + 1 for r in rows) / len(rows) if stop is not None else 1.0
+    pi_steps = float((table["StopIter"] + 1).mean()) if "StopIter" in table else 1.0
+    steps_per_s = table["TotalEnvInteracts"][-1] / table["Time"][-1]
     # ru_maxrss only grows, so a run smaller than an earlier one reports the earlier peak.
-    return wall, last["TotalEnvInteracts"] / last["Time"], max(peak_kb, before) / 1024, pi_steps
+    return wall, steps_per_s, peak_kb / 1024, pi_steps
 
 
 def main():

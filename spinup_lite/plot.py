@@ -28,13 +28,13 @@ def read_progress(path) -> dict[str, np.ndarray]:
     return {name: table[:, i] for i, name in enumerate(header)}
 
 
-def find_runs(folder) -> list[Path]:
-    """Every progress.txt at or below ``folder`` that has at least one row."""
+def find_runs(folder) -> list[tuple[Path, dict[str, np.ndarray]]]:
+    """``(path, table)`` of every progress.txt at or below ``folder`` with at least one row."""
     folder = Path(folder)
     if not folder.exists():
         raise FileNotFoundError(f"{folder} does not exist")
-    runs = sorted(folder.rglob("progress.txt"))
-    runs = [p for p in runs if len(read_progress(p).get("Epoch", [])) > 0]
+    runs = [(p, read_progress(p)) for p in sorted(folder.rglob("progress.txt"))]
+    runs = [(p, table) for p, table in runs if len(table.get("Epoch", [])) > 0]
     if not runs:
         raise FileNotFoundError(f"no progress.txt with any finished epoch under {folder}")
     return runs
@@ -54,9 +54,9 @@ def smooth(y: np.ndarray, window: int) -> np.ndarray:
 
 def curve(folder, value="AverageEpRet", xaxis="TotalEnvInteracts", window=1):
     """``(x, mean, std, n_seeds)`` across the runs under ``folder``, cut to the shortest run."""
-    paths = find_runs(folder)
-    tables = [read_progress(p) for p in paths]
-    for table, path in zip(tables, paths):
+    runs = find_runs(folder)
+    tables = [table for _, table in runs]
+    for path, table in runs:
         if value not in table:
             raise KeyError(f"{path} has no column {value!r}; it has {', '.join(table)}")
     length = min(len(t[value]) for t in tables)
