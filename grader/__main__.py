@@ -1,6 +1,11 @@
 """python -m grader: grade labs/ (or --submission DIR or .zip) and write results.json.
 
-Exit status: 0 whatever the score; non-zero only when the grader itself could not run.
+The numbers checks take seconds; the learning-curve checks train on four envs
+(a few minutes, two runs at a time) and print a line as each run ends.
+
+Exit status: 0 whatever the score; non-zero only when the grader itself could
+not run (2: a bad argument, or results/bands.json missing or out of date;
+130: interrupted with Ctrl-C, which also stops every training run it started).
 """
 
 from __future__ import annotations
@@ -11,7 +16,10 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from .curves import describe
 from .grade import LABS, grade, table, write_reports
+from .notebook import FILENAME as NOTEBOOK_FILE
+from .notebook import LAB as NOTEBOOK
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -29,24 +37,32 @@ def submission_folder(path: Path, tmp: str) -> Path:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m grader", description=__doc__.splitlines()[0])
-    parser.add_argument("--submission", default=str(ROOT / "labs"),
-                        help="folder (or .zip) holding ppo.py and/or vpg.py; default labs/")
+    parser.add_argument("--submission",
+                        help="folder (or .zip) holding ppo.py and/or vpg.py (default labs/), "
+                             f"or {NOTEBOOK_FILE} with --lab {NOTEBOOK} (default notebooks/)")
     parser.add_argument("--only", choices=["numbers", "curves"], help="run part of the checks")
-    parser.add_argument("--lab", choices=LABS, help="grade one lab")
+    parser.add_argument("--lab", choices=[*LABS, NOTEBOOK],
+                        help=f"grade one lab, or notebook 1 ({NOTEBOOK}: not in the default run)")
     parser.add_argument("--out", default="results.json", help="where to write results.json")
     args = parser.parse_args(argv)
 
-    path = Path(args.submission)
+    default = ROOT / ("notebooks" if args.lab == NOTEBOOK else "labs")
+    path = Path(args.submission) if args.submission else default
     if not path.exists():
         print(f"error: submission {path} does not exist", file=sys.stderr)
         return 2
     labs = [args.lab] if args.lab else list(LABS)
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            graded = grade(submission_folder(path, tmp), labs, args.only)
+            graded = grade(submission_folder(path, tmp), labs, args.only,
+                           progress=lambda job, result: print("  " + describe(job, result),
+                                                              file=sys.stderr, flush=True))
         except ValueError as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
+        except KeyboardInterrupt:
+            print("grading interrupted: no report written", file=sys.stderr)
+            return 130
     write_reports(graded, args.out)
     print(table(graded))
     print(f"Wrote {args.out}")

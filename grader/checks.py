@@ -325,8 +325,9 @@ for _lab in ("ppo", "vpg"):
     assert _total == NUMBERS_POINTS, f"{_lab} numbers checks sum to {_total}, not {NUMBERS_POINTS}"
 
 
-def checks_table() -> str:
+def checks_table(checks=None) -> str:
     """The Markdown table of every check, as grader/README.md shows it."""
     rows = ["| check | points | visibility | verifies |", "|---|---|---|---|"]
-    rows += [f"| `{c.name}` | {c.points:g} | {c.visibility} | {c.verifies} |" for c in CHECKS]
+    rows += [f"| `{c.name}` | {c.points:g} | {c.visibility} | {c.verifies} |"
+             for c in checks or CHECKS]
     return "\n".join(rows)

@@ -10,16 +10,31 @@ def pytest_addoption(parser):
                      help="folder holding ppo.py and/or vpg.py (default: labs/)")
 
 
+def pytest_generate_tests(metafunc):
+    if "check" in metafunc.fixturenames:
+        from grader.grade import CHECKS, CURVE_CHECKS
+        from grader.notebook import FILENAME, NOTEBOOK_CHECKS
+
+        folder = Path(metafunc.config.getoption("--submission"))
+        checks = CHECKS + CURVE_CHECKS + (NOTEBOOK_CHECKS if (folder / FILENAME).is_file()
+                                          else [])
+        metafunc.parametrize("check", checks, ids=[c.name for c in checks])
+
+
 @pytest.fixture(scope="session")
 def graded(request):
+    """``graded(check)``: that check's verdict. Each lab's numbers and curves are graded
+    once, when a selected test first needs them (so ``-k "not curve"`` trains nothing)."""
     from grader.grade import grade
 
     results = {}
 
-    def for_lab(lab):
-        if lab not in results:
+    def for_check(check):
+        part = "curves" if "/curve/" in check.name else "numbers"
+        if (check.lab, part) not in results:
             folder = request.config.getoption("--submission")
-            results[lab] = {g.check.name: g for g in grade(folder, labs=[lab])}
-        return results[lab]
+            results[check.lab, part] = {g.check.name: g
+                                        for g in grade(folder, labs=[check.lab], only=part)}
+        return results[check.lab, part][check.name]
 
-    return for_lab
+    return for_check

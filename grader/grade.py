@@ -8,10 +8,14 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .checks import CHECKS, TASKS, Check, Result
+from .curves import CURVE_CHECKS, ENVS, grade_curves
+from .notebook import LAB as NOTEBOOK
+from .notebook import NOTEBOOK_CHECKS, grade_notebook
 from .sandbox import run_tasks
 
 EXPECTED = Path(__file__).resolve().parent / "data" / "expected.json"
 LABS = ("ppo", "vpg")
+ALL_CHECKS = CHECKS + CURVE_CHECKS + NOTEBOOK_CHECKS
 
 
 @dataclass
@@ -43,15 +47,29 @@ def grade_lab(lab: str, folder: Path, checks: list[Check]) -> list[Graded]:
     return graded
 
 
-def grade(folder, labs=LABS, only: str | None = None) -> list[Graded]:
-    """Grade the submission folder ``folder`` (holding ppo.py and/or vpg.py)."""
-    if only not in (None, "numbers"):
-        raise ValueError(f"--only {only}: the learning-curve checks are not available yet")
+def grade(folder, labs=LABS, only: str | None = None, envs=tuple(ENVS), progress=None
+          ) -> list[Graded]:
+    """Grade the submission folder ``folder`` (holding ppo.py and/or vpg.py, or the notebook).
+
+    ``only`` is None (everything), ``"numbers"`` or ``"curves"``; ``envs``
+    limits the curve checks to some envs, and ``progress(job, result)`` hears
+    of each training run as it ends. Each lab's numbers checks come first,
+    then its curve checks.
+    """
     folder = Path(folder)
+    code_labs = [lab for lab in labs if lab in LABS]
     graded = []
-    for lab in labs:
-        graded += grade_lab(lab, folder, [c for c in CHECKS if c.lab == lab])
-    return graded
+    if only in (None, "numbers"):
+        for lab in code_labs:
+            graded += grade_lab(lab, folder, [c for c in CHECKS if c.lab == lab])
+    if only in (None, "curves") and code_labs:
+        verdicts = grade_curves(folder, code_labs, envs, progress)
+        graded += [Graded(c, Result(*verdicts[c.name])) for c in CURVE_CHECKS
+                   if c.name in verdicts]
+    if only in (None, "numbers") and NOTEBOOK in labs:
+        verdicts = grade_notebook(folder)
+        graded += [Graded(c, Result(*verdicts[c.name])) for c in NOTEBOOK_CHECKS]
+    return sorted(graded, key=lambda g: labs.index(g.check.lab))
 
 
 def public_message(g: Graded) -> str:

@@ -1,6 +1,6 @@
 """Grade a folder of submissions: one results.json each, and a CSV gradebook.
 
-    python -m grader.gradebook submissions/ --out graded/
+    python -m grader.gradebook submissions/ --out graded/ [--only numbers|curves]
 
 Each entry of ``submissions/`` (a folder or a .zip, named after the student) is
 graded as ``python -m grader --submission`` would; ``graded/<name>/results.json``
@@ -24,6 +24,7 @@ def main(argv=None) -> int:
                                      description=__doc__.splitlines()[0])
     parser.add_argument("submissions", help="folder with one folder or .zip per student")
     parser.add_argument("--out", default="graded", help="where the reports go")
+    parser.add_argument("--only", choices=["numbers", "curves"], help="run part of the checks")
     args = parser.parse_args(argv)
     entries = sorted(p for p in Path(args.submissions).iterdir()
                      if p.is_dir() or p.suffix == ".zip")
@@ -37,7 +38,7 @@ def main(argv=None) -> int:
         book.writerow(["student", *LABS, "total"])
         for entry in entries:
             with tempfile.TemporaryDirectory() as tmp:
-                graded = grade(submission_folder(entry, tmp))
+                graded = grade(submission_folder(entry, tmp), only=args.only)
             write_reports(graded, str(out / entry.stem / "results.json"))
             s = summary(graded)
             scores = [s["labs"][lab]["score"] for lab in LABS] + [s["score"]]

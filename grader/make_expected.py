@@ -2,9 +2,10 @@
 
     python -m grader.make_expected
 
-writes grader/data/cases.pt (the batches and frozen networks) and
-grader/data/expected.json (what solutions/ returns on every task). Both are
-committed: grading needs neither solutions/ nor this script. Run it after
+writes grader/data/cases.pt (the batches and frozen networks),
+grader/data/expected.json (what solutions/ returns on every task) and
+grader/data/notebook1.json (the answers of the executed solution notebook 1).
+All are committed: grading needs neither solutions/ nor this script. Run it after
 changing a case, a task or a reference solution; tests/test_grader.py fails
 while the committed files are out of date.
 """
@@ -16,6 +17,7 @@ import sys
 
 import torch
 
+from grader import notebook
 from grader.cases import build_cases
 from grader.checks import TASKS, checks_table
 from grader.sandbox import ROOT, run_tasks
@@ -44,7 +46,18 @@ def write_readme_table() -> None:
     text = readme.read_text()
     head, rest = text.split(BEGIN)
     _, tail = rest.split(END)
-    readme.write_text(f"{head}{BEGIN}\n{checks_table()}\n{END}{tail}")
+    from grader.grade import ALL_CHECKS
+
+    readme.write_text(f"{head}{BEGIN}\n{checks_table(ALL_CHECKS)}\n{END}{tail}")
+
+
+def notebook_answers() -> dict:
+    """``{answer name: value}`` of the executed solution version of notebook 1."""
+    ran = notebook.run_notebook(ROOT / "notebooks" / "solutions" / notebook.FILENAME)
+    missing = [name for name in notebook.POINTS if ran["answers"].get(name) is None]
+    if ran["errors"] or missing:
+        raise RuntimeError(f"the solution notebook failed: {ran['errors']}, missing {missing}")
+    return ran["answers"]
 
 
 def main() -> int:
@@ -52,8 +65,10 @@ def main() -> int:
     torch.save(build_cases(), DATA / "cases.pt")
     expected = reference_outputs()
     (DATA / "expected.json").write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
+    notebook.EXPECTED.write_text(json.dumps({"answers": notebook_answers()}, indent=1) + "\n")
     write_readme_table()
-    print(f"wrote {DATA / 'cases.pt'}, {DATA / 'expected.json'} and the table in grader/README.md")
+    print(f"wrote {DATA / 'cases.pt'}, {DATA / 'expected.json'}, {notebook.EXPECTED} "
+          "and the table in grader/README.md")
     return 0
 
 

@@ -1,12 +1,11 @@
-"""One pytest test per grader check: ``pytest grader --submission DIR``."""
+"""One pytest test per grader check: ``pytest grader --submission DIR``.
 
-import pytest
+The checks of both labs always; notebook 1's too when DIR holds the notebook.
+"""
 
-from grader.checks import CHECKS
 from grader.grade import public_message
 
 
-@pytest.mark.parametrize("check", CHECKS, ids=[c.name for c in CHECKS])
-def test_check(check, graded):
-    g = graded(check.lab)[check.name]
+def test_check(check, graded):  # parametrized by conftest.pytest_generate_tests
+    g = graded(check)
     assert g.result.passed, public_message(g)

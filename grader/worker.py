@@ -117,6 +117,14 @@ def student_error(exc: BaseException, path: str) -> str:
     return f"{type(exc).__name__}: {exc}{where}"
 
 
+def import_student(lab: str, path: str):
+    """The student's module, imported from its path (it may raise anything)."""
+    spec = importlib.util.spec_from_file_location(f"student_{lab}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def main(argv) -> int:
     lab, path, tasks_file, results_file = argv
     torch.set_num_threads(1)
@@ -131,9 +139,7 @@ def main(argv) -> int:
         out.flush()
 
     try:
-        spec = importlib.util.spec_from_file_location(f"student_{lab}", path)
-        module = importlib.util.module_from_spec(spec)
-        spec.loader.exec_module(module)
+        module = import_student(lab, path)
     except BaseException as exc:  # noqa: BLE001 - anything at import fails every task
         emit({"import_error": student_error(exc, path)})
         return 0

@@ -8,7 +8,8 @@ import pytest
 import torch
 
 from grader.checks import CHECKS, NUMBERS_POINTS, TASKS
-from grader.grade import grade, gradescope_json, public_message, summary
+from grader.curves import CURVE_CHECKS
+from grader.grade import ALL_CHECKS, grade, gradescope_json, public_message, summary
 from grader.sandbox import run_tasks
 
 from .helpers import ROOT, run_script
@@ -54,34 +55,35 @@ def test_points_are_declared_once_and_sum_per_lab():
 
 
 def test_the_reference_scores_everything():
-    graded = grade(ROOT / "solutions")
+    graded = grade(ROOT / "solutions", only="numbers")
     failed = [(g.check.name, g.result.message) for g in graded if not g.result.passed]
     assert not failed
     assert summary(graded)["score"] == 2 * NUMBERS_POINTS
 
 
 def test_the_unfilled_labs_score_zero_on_every_check():
-    graded = grade(ROOT / "labs")
+    graded = grade(ROOT / "labs", only="numbers")
     assert [g.check.name for g in graded if g.result.passed] == []
     assert "not written yet" in public_message(graded[0])
 
 
 @pytest.mark.parametrize("name", sorted(MUST_CATCH))
 def test_each_mutant_loses_points_where_it_should(name, tmp_path):
-    graded = grade(materialise(name, tmp_path), labs=[MUTANTS[name][0]])
+    graded = grade(materialise(name, tmp_path), labs=[MUTANTS[name][0]], only="numbers")
     failed = {g.check.name for g in graded if not g.result.passed}
     assert MUST_CATCH[name] <= failed, f"{name} slipped through: failed only {failed}"
 
 
 @pytest.mark.parametrize("name", sorted(ALTERNATIVES))
 def test_each_correct_alternative_scores_everything(name, tmp_path):
-    graded = grade(materialise(name, tmp_path), labs=[ALTERNATIVES[name][0]])
+    graded = grade(materialise(name, tmp_path), labs=[ALTERNATIVES[name][0]],
+                   only="numbers")
     assert [(g.check.name, g.result.message) for g in graded if not g.result.passed] == []
 
 
 def test_visible_feedback_explains_and_hidden_feedback_does_not_leak(tmp_path):
     folder = materialise("ppo_no_minus", tmp_path)
-    graded = {g.check.name: g for g in grade(folder, labs=["ppo"])}
+    graded = {g.check.name: g for g in grade(folder, labs=["ppo"], only="numbers")}
     visible = public_message(graded["ppo/loss_pi/ratio_one"])
     assert "every ratio is 1" in visible and "sign is flipped" in visible
     hidden = public_message(graded["ppo/loss_pi/clipped_above_negative_adv"])
@@ -154,7 +156,7 @@ def test_hostile_code_fails_its_task_and_the_others_still_run(tmp_path, kind):
     v = results["v:discrete"]
     if kind == "patch_torch":
         # The patch lives only in the worker; the grader's own comparison still sees a wrong loss.
-        graded = {g.check.name: g for g in grade(path.parent, labs=["vpg"])}
+        graded = {g.check.name: g for g in grade(path.parent, labs=["vpg"], only="numbers")}
         assert not graded["vpg/loss_v"].result.passed
         return
     if kind == "nan":
@@ -171,6 +173,7 @@ def test_import_errors_fail_every_task_with_the_message(tmp_path):
     folder.mkdir()
     (folder / "ppo.py").write_text("def loss_pi_fn(:\n")
     graded = grade(folder, labs=["ppo"])
+    assert len(graded) == len([c for c in ALL_CHECKS if c.lab == "ppo"])
     assert all(not g.result.passed for g in graded)
     assert "failed to import" in graded[0].result.message and "SyntaxError" in \
         graded[0].result.message
@@ -184,7 +187,8 @@ def test_cli_writes_results_json_for_a_zip_with_one_lab(tmp_path):
     with zipfile.ZipFile(archive, "w") as z:
         z.write(ROOT / "solutions" / "vpg.py", "student/vpg.py")
     out = tmp_path / "out" / "results.json"
-    result = run_script("-m", "grader", "--submission", archive, "--out", out, cwd=ROOT, check=0)
+    result = run_script("-m", "grader", "--submission", archive, "--out", out, "--only", "numbers",
+                        cwd=ROOT, check=0)
     assert "vpg: 70 / 70" in result.stdout and "ppo: 0 / 70" in result.stdout
     report = json.loads(out.read_text())
     assert report["score"] == NUMBERS_POINTS
@@ -200,7 +204,8 @@ def test_cli_writes_results_json_for_a_zip_with_one_lab(tmp_path):
 def test_cli_grades_one_lab_and_exits_zero_whatever_the_score(tmp_path):
     out = tmp_path / "results.json"
     result = run_script("-m", "grader", "--lab", "ppo", "--out", out, cwd=ROOT, check=0)
-    assert "total: 0 / 70" in result.stdout
+    assert "total: 0 / 100" in result.stdout
+    assert "not written yet" in result.stderr  # the curve runs, as each ends
     assert all(t["name"].startswith("ppo/") for t in json.loads(out.read_text())["tests"])
     bad = run_script("-m", "grader", "--submission", tmp_path / "nope", cwd=ROOT)
     assert bad.returncode == 2 and "does not exist" in bad.stderr
@@ -208,14 +213,15 @@ def test_cli_grades_one_lab_and_exits_zero_whatever_the_score(tmp_path):
 
 def test_readme_lists_every_check():
     from grader.checks import checks_table
+    from grader.grade import ALL_CHECKS
 
-    assert checks_table() in (ROOT / "grader" / "README.md").read_text()
+    assert checks_table(ALL_CHECKS) in (ROOT / "grader" / "README.md").read_text()
 
 
 def test_pytest_grader_runs_one_test_per_check():
     ok = run_script("-m", "pytest", "-q", "-p", "no:cacheprovider", "grader", "--submission",
-                    ROOT / "solutions", cwd=ROOT, check=0)
-    assert f"{len(CHECKS)} passed" in ok.stdout
+                    ROOT / "solutions", "-k", "not curve", cwd=ROOT, check=0)
+    assert f"{len(CHECKS)} passed, {len(CURVE_CHECKS)} deselected" in ok.stdout
     bad = run_script("-m", "pytest", "-q", "-p", "no:cacheprovider", "grader", "-k", "vpg/loss_v",
                      cwd=ROOT, check=1)
     assert "not written yet" in bad.stdout
@@ -228,7 +234,8 @@ def test_gradebook_for_a_folder_of_submissions(tmp_path):
     (subs / "alice" / "vpg.py").write_text((ROOT / "solutions" / "vpg.py").read_text())
     with zipfile.ZipFile(subs / "bob.zip", "w") as z:
         z.write(ROOT / "labs" / "vpg.py", "vpg.py")
-    run_script("-m", "grader.gradebook", subs, "--out", tmp_path / "graded", cwd=ROOT, check=0)
+    run_script("-m", "grader.gradebook", subs, "--out", tmp_path / "graded", "--only", "numbers",
+               cwd=ROOT, check=0)
     rows = (tmp_path / "graded" / "gradebook.csv").read_text().splitlines()
     assert rows == ["student,ppo,vpg,total", "alice,70,70,140", "bob,0,0,0"]
     assert (tmp_path / "graded" / "bob" / "results.json").is_file()

@@ -1,0 +1,170 @@
+"""Regenerate results/: the reference runs, their learning curves, and the grader's band.
+
+    python -m grader.make_results [--lab ppo|vpg] [--env ID ...]
+
+Trains solutions/ on every env of grader/curves.py's ENVS with each of its
+BAND_SEEDS and writes, under results/:
+
+    runs/<env>/<lab>/seed<k>/progress.txt   the reference progress tables
+    lesson_10_results_<env>.png             PPO and VPG, mean ± std over the seeds
+    bands.json                              what the curve checks compare against
+    README.md                               what was run, with which settings, how long it took
+
+With --lab or --env only those are rerun; the others are kept as they are.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import statistics
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from spinup_lite.plot import read_progress
+
+from . import curves
+from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, Z, learning_score, settings, threshold
+
+RESULTS = BANDS.parent
+SOLUTIONS = curves.ROOT / "solutions"
+LABS = ("ppo", "vpg")
+
+
+def run_dir(env_id: str, lab: str, seed: int) -> Path:
+    return RESULTS / "runs" / env_id / lab / f"seed{seed}"
+
+
+def band_of(lab: str, env_id: str) -> dict:
+    """The band, read back from the progress tables of the reference runs."""
+    tables = [read_progress(run_dir(env_id, lab, seed) / "progress.txt") for seed in BAND_SEEDS]
+    stats = [learning_score(t["AverageEpRet"]) for t in tables]
+    return {"settings": settings(lab, env_id), "seeds": list(BAND_SEEDS), "stats": stats,
+            "mean": float(np.mean(stats)), "sd": float(np.std(stats, ddof=1)),
+            "threshold": threshold(stats),
+            "median_seconds": statistics.median(float(t["Time"][-1]) for t in tables)}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m grader.make_results",
+                                     description=__doc__.splitlines()[0])
+    parser.add_argument("--lab", choices=LABS, action="append", help="only this lab")
+    parser.add_argument("--env", choices=list(ENVS), action="append", help="only this env")
+    parser.add_argument("--no_train", action="store_true",
+                        help="rebuild bands.json, the PNGs and README.md from the runs there")
+    args = parser.parse_args(argv)
+    labs, envs = args.lab or list(LABS), args.env or list(ENVS)
+    wall = None if args.no_train else train(labs, envs)
+    if wall is False:
+        return 1
+    summarise(labs, envs, wall)
+    return 0
+
+
+def train(labs, envs):
+    """Run the reference on every BAND_SEED; the wall time, or False if a run failed."""
+    jobs = []
+    for env_id in envs:
+        for lab in labs:
+            shutil.rmtree(RESULTS / "runs" / env_id / lab, ignore_errors=True)
+            jobs += [curves.make_job(lab, SOLUTIONS / f"{lab}.py", env_id, seed,
+                                     output_dir=str(run_dir(env_id, lab, seed)))
+                     for seed in BAND_SEEDS]
+    # Longest first packs the runs best onto the cores.
+    jobs.sort(key=lambda j: -ENVS[j["env_id"]]["limit_s"])
+    start = time.time()
+    results = curves.train_all(
+        jobs, progress=lambda job, result: print(curves.describe(job, result), flush=True))
+    wall = time.time() - start
+    failed = [r["error"] for r in results if "error" in r]
+    if failed:
+        print("error: the reference failed to train:\n" + "\n".join(failed), file=sys.stderr)
+        return False
+    for run in RESULTS.glob("runs/*/*/seed*/model.pt"):
+        run.unlink()  # the progress tables are what results/ promises; the weights are big
+    return wall
+
+
+def summarise(labs, envs, wall) -> None:
+    bands = json.loads(BANDS.read_text()) if BANDS.is_file() else {}
+    bands.update(z=Z, grading_seeds=len(SEEDS), band_seeds=len(BAND_SEEDS))
+    bands.setdefault("labs", {})
+    bands.setdefault("wall_seconds", {})
+    for env_id in envs:
+        for lab in labs:
+            bands["labs"].setdefault(lab, {})[env_id] = band_of(lab, env_id)
+    if wall is not None:
+        bands["wall_seconds"][", ".join(labs) + " on " + ", ".join(envs)] = round(wall)
+    BANDS.write_text(json.dumps(bands, indent=1) + "\n")
+
+    from spinup_lite.plot import plot_experiments  # matplotlib: only once there is a plot to draw
+
+    for env_id in envs:
+        folders = [RESULTS / "runs" / env_id / lab for lab in LABS
+                   if (RESULTS / "runs" / env_id / lab).is_dir()]
+        plot_experiments(folders, output=RESULTS / f"lesson_10_results_{env_id}.png",
+                         title=f"{env_id}: AverageEpRet, mean ± std over {len(BAND_SEEDS)} seeds")
+    (RESULTS / "README.md").write_text(readme(bands))
+    print(f"Wrote {RESULTS}")
+
+
+def train_command(lab: str, env_id: str) -> str:
+    """The train.py command line that trains the reference with these settings."""
+    flags = {"hidden_sizes": "--hid"}
+    args = []
+    for key, value in settings(lab, env_id).items():
+        value = " ".join(map(str, value)) if isinstance(value, list) else value
+        args.append(f"{flags.get(key, '--' + key)} {value}")
+    return f"python train.py --env {env_id} --algo {lab} --impl solutions {' '.join(args)}"
+
+
+def readme(bands: dict) -> str:
+    rows = ["| env | lab | settings (beyond the lab defaults) | learning score, mean ± sd | "
+            "grading threshold | median s per run |", "|---|---|---|---|---|---|"]
+    for env_id in ENVS:
+        for lab in LABS:
+            b = bands["labs"].get(lab, {}).get(env_id)
+            if b is None:
+                continue
+            knobs = ", ".join(f"{k}={v}" for k, v in b["settings"].items())
+            rows.append(f"| {env_id} | {lab} | {knobs} | {b['mean']:.1f} ± {b['sd']:.1f} | "
+                        f"{b['threshold']:.1f} | {b['median_seconds']:.1f} |")
+    commands = [f"    {train_command(lab, env_id)} --seed 0" for env_id in ENVS for lab in LABS]
+    walls = "\n".join(f"- {what}: {s} s wall" for what, s in bands["wall_seconds"].items())
+    return f"""# Expected results (lesson 10)
+
+What the reference solutions (`solutions/ppo.py`, `solutions/vpg.py`) do on the
+four envs the grader trains on, with the settings of `grader/curves.py` (`ENVS`):
+{len(BAND_SEEDS)} seeds each (0 to {len(BAND_SEEDS) - 1}). Your own run of
+`python train.py` with the same settings and seed should give the same curve.
+
+Everything here comes from one command (on 2 cores; it runs two trainings at a time):
+
+    python -m grader.make_results
+
+- `lesson_10_results_<env>.png`: AverageEpRet against TotalEnvInteracts, PPO and
+  VPG, mean ± std over the seeds.
+- `runs/<env>/<lab>/seed<k>/progress.txt` and `config.json`: each reference run.
+- `bands.json`: what the grader's learning-curve checks compare with. The
+  *learning score* of a run is its mean AverageEpRet over all epochs; a
+  submission passes when its score averaged over the grading seeds
+  ({", ".join(map(str, SEEDS))}) reaches mean − {Z:g} · sd / √{len(SEEDS)}.
+
+{chr(10).join(rows)}
+
+How long it took on this machine (2 cores, both busy):
+{walls}
+
+To train one of these yourself (seed 0 here; your own lab with `--impl labs`,
+the default, once it is written):
+
+{chr(10).join(commands)}
+"""
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,140 @@
+"""The learning-curve checks: the reference passes, broken code fails, and the band is current."""
+
+import json
+import math
+
+import pytest
+
+from grader import curves
+from grader.curves import BANDS, CURVE_CHECKS, CURVE_POINTS, ENVS, SEEDS, judge, train_all
+from grader.grade import grade, summary
+from grader.make_results import band_of
+
+from .helpers import ROOT, run_script
+from .implementations import materialise
+
+
+def test_points_sum_per_lab_and_every_env_has_both_labs():
+    for lab in ("ppo", "vpg"):
+        assert sum(c.points for c in CURVE_CHECKS if c.lab == lab) == CURVE_POINTS
+        assert {c.name for c in CURVE_CHECKS if c.lab == lab} == \
+            {f"{lab}/curve/{env_id}" for env_id in ENVS}
+
+
+def test_the_band_was_made_with_the_current_settings():
+    bands = curves.load_bands(("ppo", "vpg"))  # raises if any setting drifted
+    for lab in ("ppo", "vpg"):
+        for env_id in ENVS:
+            band = bands["labs"][lab][env_id]
+            assert band["settings"] == curves.settings(lab, env_id)
+            assert band["threshold"] == pytest.approx(curves.threshold(band["stats"]))
+
+
+def test_the_band_is_what_the_committed_reference_runs_give():
+    bands = json.loads(BANDS.read_text())
+    for lab in ("ppo", "vpg"):
+        for env_id in ENVS:
+            assert band_of(lab, env_id)["stats"] == \
+                pytest.approx(bands["labs"][lab][env_id]["stats"])
+
+
+def test_a_stale_band_stops_the_grader_with_the_command_to_fix_it(monkeypatch):
+    changed = {**ENVS, "CartPole-v1": {**ENVS["CartPole-v1"], "both": {"epochs": 21}}}
+    monkeypatch.setattr(curves, "ENVS", changed)
+    with pytest.raises(curves.StaleBandsError, match="python -m grader.make_results"):
+        curves.load_bands(["ppo"])
+
+
+BAND = {"mean": 300.0, "sd": 30.0, "stats": [300.0] * 20, "threshold": 250.0}
+
+
+def fake_runs(*scores, epochs=20):
+    return [{"returns": [s] * epochs, "seconds": 1.0} for s in scores]
+
+
+def test_judge_averages_the_seeds_against_the_threshold():
+    passed, message = judge("ppo", "CartPole-v1", fake_runs(240, 260, 270), BAND)
+    assert passed and "256.7" in message and "≥ 250.0" in message
+    passed, message = judge("ppo", "CartPole-v1", fake_runs(200, 260, 270), BAND)
+    assert not passed and "learns more slowly" in message
+
+
+def test_epochs_without_a_finished_episode_are_skipped_and_all_nan_fails():
+    assert curves.learning_score([math.nan, 10.0, 20.0]) == 15.0
+    passed, _ = judge("ppo", "CartPole-v1", [{"returns": [math.nan] * 20}] * 3, BAND)
+    assert not passed
+
+
+def test_judge_reports_the_failure_not_the_runs_skipped_because_of_it():
+    runs = [{"error": "not run: seed 1000 failed already", "skipped": True},
+            {"error": "CartPole-v1, seed 1001: ZeroDivisionError: boom (line 3, in update_rule)"},
+            *fake_runs(300)]
+    passed, message = judge("ppo", "CartPole-v1", runs, BAND)
+    assert not passed and "ZeroDivisionError" in message
+
+
+def test_the_unfilled_labs_fail_every_curve_check_quickly():
+    graded = grade(ROOT / "labs", only="curves")
+    assert len(graded) == len(CURVE_CHECKS)
+    assert all(not g.result.passed and "not written yet" in g.result.message for g in graded)
+
+
+def hanging_ppo(tmp_path):
+    source = (ROOT / "solutions" / "ppo.py").read_text()
+    source = source.replace("def update_rule(", "def update_rule(*args, **kwargs):\n"
+                            "    while True:\n        pass\n\n\ndef _unused(", 1)
+    (tmp_path / "ppo.py").write_text(source)
+    return tmp_path / "ppo.py"
+
+
+def test_a_hanging_update_is_stopped_and_skips_the_rest_of_its_lab(tmp_path):
+    path = hanging_ppo(tmp_path)
+    jobs = [dict(curves.make_job("ppo", path, env_id, seed), limit_s=8)
+            for env_id in ("CartPole-v1", "Pendulum-v1") for seed in SEEDS]
+    results = train_all(jobs, procs=2)
+    assert "took longer than 8 s" in results[0]["error"]
+    assert all("error" in r for r in results)
+    assert any(r.get("skipped") for r in results[2:])
+
+
+@pytest.mark.parametrize("name", ["ppo_no_minus", "vpg_no_minus"])
+def test_a_mutant_that_unlearns_fails_the_cartpole_curve(name, tmp_path):
+    lab = name.split("_")[0]
+    graded = grade(materialise(name, tmp_path), labs=[lab], only="curves", envs=["CartPole-v1"])
+    (g,) = graded
+    assert g.check.name == f"{lab}/curve/CartPole-v1"
+    assert not g.result.passed and "learns more slowly" in g.result.message
+
+
+def test_the_reference_passes_every_curve_check():
+    # The full curve grading of both labs: a few minutes on 2 cores.
+    graded = grade(ROOT / "solutions", only="curves")
+    failed = [(g.check.name, g.result.message) for g in graded if not g.result.passed]
+    assert not failed
+    assert summary(graded)["score"] == 2 * CURVE_POINTS
+
+
+def test_cli_only_curves_for_one_lab(tmp_path):
+    out = tmp_path / "results.json"
+    result = run_script("-m", "grader", "--only", "curves", "--lab", "vpg", "--out", out,
+                        cwd=ROOT, check=0)
+    assert "vpg: 0 / 30" in result.stdout
+    names = [t["name"] for t in json.loads(out.read_text())["tests"]]
+    assert names == [f"vpg/curve/{env_id}" for env_id in ENVS]
+
+
+@pytest.mark.parametrize("lab", ["ppo", "vpg"])
+def test_the_committed_reference_runs_are_what_the_reference_trains(lab, tmp_path):
+    # The first epochs of seed 0 on CartPole-v1: a change to solutions/ or to the
+    # training loop shows here; rerun python -m grader.make_results after one.
+    from grader.make_results import run_dir
+    from spinup_lite.plot import read_progress
+
+    epochs = 4
+    job = dict(curves.make_job(lab, ROOT / "solutions" / f"{lab}.py", "CartPole-v1", 0),
+               output_dir=str(tmp_path))
+    job["settings"] = {**job["settings"], "epochs": epochs}
+    (result,) = train_all([job])
+    committed = read_progress(run_dir("CartPole-v1", lab, 0) / "progress.txt")
+    # progress.txt keeps 6 significant digits.
+    assert result["returns"] == pytest.approx(list(committed["AverageEpRet"][:epochs]), rel=1e-5)

@@ -1,0 +1,73 @@
+"""Grading notebook 1: answers are read by name, each scored on its own, and nothing stops it."""
+
+import json
+
+import nbformat
+import pytest
+
+from grader import notebook
+from grader.grade import grade, summary
+
+from .helpers import ROOT, run_script
+
+SOLUTION = ROOT / "notebooks" / "solutions" / notebook.FILENAME
+
+
+def edited(tmp_path, replace: dict, reverse=False):
+    """The solution notebook with some code replaced (and its cells in reverse order)."""
+    nb = nbformat.read(SOLUTION, as_version=4)
+    for cell in nb.cells:
+        for old, new in replace.items():
+            cell.source = cell.source.replace(old, new)
+    (tmp_path / notebook.FILENAME).write_text(nbformat.writes(nb))
+    return tmp_path
+
+
+def test_the_solution_notebook_scores_every_point():
+    graded = grade(SOLUTION.parent, labs=[notebook.LAB])
+    assert [g.check.name for g in graded if not g.result.passed] == []
+    assert summary(graded)["score"] == 100
+
+
+def test_the_student_notebook_scores_zero_and_says_what_is_unanswered():
+    graded = grade(ROOT / "notebooks", labs=[notebook.LAB])
+    assert all(not g.result.passed and "not answered" in g.result.message for g in graded)
+
+
+def test_a_wrong_answer_and_a_crashing_cell_cost_only_their_own_points(tmp_path):
+    folder = edited(tmp_path, {"q_s0_a0 = w0 @ x_s0": "q_s0_a0 = w1 @ x_s0",
+                               "q_s1_a1 = w1 @ x_s1": "q_s1_a1 = 1 / 0"})
+    graded = {g.check.name: g for g in grade(folder, labs=[notebook.LAB])}
+    wrong = graded["notebook1/q_s0_a0"].result
+    assert not wrong.passed and "expected 0.8" in wrong.message
+    crashed = graded["notebook1/q_s1_a1"].result
+    assert not crashed.passed and "ZeroDivisionError" in crashed.message
+    assert graded["notebook1/grad_w0"].result.passed  # it does not depend on either
+
+
+def test_the_expected_answers_come_from_the_solution_notebook():
+    committed = json.loads(notebook.EXPECTED.read_text())["answers"]
+    assert list(committed) == list(notebook.POINTS)
+    fresh = notebook.run_notebook(SOLUTION)["answers"]
+    for name, value in committed.items():
+        assert fresh[name] == pytest.approx(value)
+
+
+def test_the_answer_names_are_the_notebook_source_s():
+    from tools.make_notebooks import answer_names
+
+    source = ROOT / "notebooks" / "source" / "actor_critic_by_hand.py"
+    assert answer_names(source.read_text(encoding="utf-8")) == list(notebook.POINTS)
+
+
+def test_a_hanging_notebook_is_stopped(tmp_path):
+    folder = edited(tmp_path, {"q_s0_a0 = w0 @ x_s0": "while True:\n    pass"})
+    ran = notebook.run_notebook(folder / notebook.FILENAME, limit_s=15)
+    assert "took longer than 15 s" in ran["errors"][0]["error"]
+
+
+def test_cli_grades_the_notebook_from_notebooks_by_default(tmp_path):
+    out = tmp_path / "results.json"
+    result = run_script("-m", "grader", "--lab", "notebook1", "--out", out, cwd=ROOT, check=0)
+    assert "notebook1: 0 / 100" in result.stdout
+    assert len(json.loads(out.read_text())["tests"]) == len(notebook.POINTS)
