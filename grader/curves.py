@@ -50,7 +50,8 @@ ENVS = {
         points=7, limit_s=90, both=dict(epochs=25),
         ppo={}, vpg=dict(pi_lr=1e-2)),
     "Pendulum-v1": dict(
-        # A short horizon: with gamma 0.99 the value targets are too noisy to learn from.
+        # The usual Pendulum settings: its reward depends on the state now, so a short
+        # horizon (gamma 0.9) is enough; a wider net learns faster in 25 epochs.
         points=7, limit_s=90, both=dict(epochs=25, gamma=0.9, lam=0.95, hidden_sizes=[64, 64]),
         ppo=dict(pi_lr=1e-3, target_kl=0.05), vpg=dict(pi_lr=3e-3)),
     "BipedalWalker-v3": dict(
@@ -125,6 +126,8 @@ def _run_pool(jobs, procs, progress, tmp, results, pending, running) -> None:
             why = skip.get(group(jobs[i])) or skip.get((group(jobs[i]), jobs[i]["env_id"]))
             if why:
                 results[i] = {"error": why, "skipped": True}
+                if progress:
+                    progress(jobs[i], results[i])
                 continue
             running[i] = _start(jobs[i], Path(tmp) / str(i))
         for i, (proc, deadline, files) in list(running.items()):
