@@ -11,8 +11,10 @@ Two measurements, with the settings, band and threshold the grader uses:
 2. Power: every known-wrong and known-right implementation of
    tests/implementations.py, trained with the grading seeds: which curve checks fail.
 
-Each finished run is appended to results/calibration/runs.jsonl at once, so an
-interrupted calibration resumes where it stopped. The summary goes to
+Each finished run is appended to results/calibration/runs.jsonl at once, with
+its settings, so an interrupted calibration resumes where it stopped and a change
+to curves.ENVS redoes the runs it affects (delete the file to redo everything,
+e.g. after changing solutions/ or a mutant). The summary goes to
 results/calibration/summary.json and into grader/README.md between its markers.
 """
 
@@ -49,7 +51,9 @@ def done_runs() -> dict[tuple, dict]:
     if not RUNS.is_file():
         return {}
     records = [json.loads(line) for line in RUNS.read_text().splitlines() if line.strip()]
-    return {(r["impl"], r["lab"], r["env_id"], r["seed"]): r for r in records}
+    # A run made with other settings than curves.ENVS's is stale: it is done again.
+    return {(r["impl"], r["lab"], r["env_id"], r["seed"]): r for r in records
+            if r.get("settings") == curves.settings(r["lab"], r["env_id"])}
 
 
 def train(labs, envs, fresh: int) -> None:
@@ -78,7 +82,8 @@ def train(labs, envs, fresh: int) -> None:
                 score = learning_score(result["returns"]) if "returns" in result else None
                 log.write(json.dumps({"impl": job["impl"], "lab": job["lab"],
                                       "env_id": job["env_id"], "seed": job["seed"],
-                                      "score": score, "error": result.get("error")}) + "\n")
+                                      "settings": job["settings"], "score": score,
+                                      "error": result.get("error")}) + "\n")
                 log.flush()
                 print(f"{job['impl']} {job['env_id']} {job['seed']}: {score}", flush=True)
 
