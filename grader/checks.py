@@ -98,75 +98,79 @@ def _outputs(results, task_id):
     return r.get("outputs"), r.get("error")
 
 
+def per_task(fails_as: str, passed: str):
+    """Make a judge that compares a check's tasks one by one, stopping at the first failure.
+
+    The decorated ``compare(tid, out, want)`` gets one task's student outputs and
+    expected outputs and returns a failure message, or None when they agree. A task
+    that raised fails as ``fails_as`` (which may name ``{tid}``) followed by the error.
+    """
+    def wrap(compare):
+        def judge(results, expected, check):
+            for tid in check.tasks:
+                out, err = _outputs(results, tid)
+                if err:
+                    return Result(False, f"{fails_as.format(tid=tid)}: {err}")
+                failure = compare(tid, out, expected[tid])
+                if failure:
+                    return Result(False, failure)
+            return Result(True, passed)
+        return judge
+    return wrap
+
+
 def judge_loss_value(what, n=256, extra=""):
-    def judge(results, expected, check):
-        for tid in check.tasks:
-            out, err = _outputs(results, tid)
-            if err:
-                return Result(False, f"{what} on batch {tid}: {err}")
-            got, want = out["loss"]["value"], expected[tid]["loss"]["value"]
-            if out["loss"]["shape"] != []:
-                return Result(False, f"{what} returned a tensor of shape "
-                                     f"{out['loss']['shape']}; expected a scalar (0-d) tensor: "
-                                     "take the mean over the batch.")
-            if not close(got, want):
-                return Result(False, f"{what} returned {fmt(got)} on batch {tid}{extra}; "
-                                     f"expected {fmt(want)}.{value_hint(got, want, n)}")
-        return Result(True, "matches the reference")
+    @per_task(f"{what} on batch {{tid}}", "matches the reference")
+    def judge(tid, out, want):
+        got, want = out["loss"]["value"], want["loss"]["value"]
+        if out["loss"]["shape"] != []:
+            return (f"{what} returned a tensor of shape {out['loss']['shape']}; expected a "
+                    "scalar (0-d) tensor: take the mean over the batch.")
+        if not close(got, want):
+            return (f"{what} returned {fmt(got)} on batch {tid}{extra}; "
+                    f"expected {fmt(want)}.{value_hint(got, want, n)}")
+        return None
     return judge
 
 
 def judge_info(keys):
-    def judge(results, expected, check):
-        for tid in check.tasks:
-            out, err = _outputs(results, tid)
-            if err:
-                return Result(False, f"loss_pi_fn on batch {tid}: {err}")
-            for k in keys:
-                got, want = out["info"][k], expected[tid]["info"][k]
-                if not close(got, want):
-                    return Result(False, f"pi_info['{k}'] is {fmt(got)} on batch {tid}; "
-                                         f"expected {fmt(want)}.")
-        return Result(True, "matches the reference")
+    @per_task("loss_pi_fn on batch {tid}", "matches the reference")
+    def judge(tid, out, want):
+        for k in keys:
+            got, want_k = out["info"][k], want["info"][k]
+            if not close(got, want_k):
+                return f"pi_info['{k}'] is {fmt(got)} on batch {tid}; expected {fmt(want_k)}."
+        return None
     return judge
 
 
 def judge_gradients(fn):
-    def judge(results, expected, check):
-        for tid in check.tasks:
-            out, err = _outputs(results, tid)
-            if err:
-                return Result(False, f"{fn} on batch {tid}: {err}")
-            got, want = out["loss"]["grad_own"], expected[tid]["loss"]["grad_own"]
-            if got is None:
-                return Result(False, f"the loss from {fn} carries no gradient.")
-            for g, w in zip(got, want):
-                if (g is None) != (w is None) or (g is not None and not close(g, w, atol=1e-6)):
-                    return Result(False, f"the gradients of {fn}'s loss differ from the "
-                                         f"reference on batch {tid}.")
-        return Result(True, "matches the reference")
+    @per_task(f"{fn} on batch {{tid}}", "matches the reference")
+    def judge(tid, out, want):
+        got, want = out["loss"]["grad_own"], want["loss"]["grad_own"]
+        if got is None:
+            return f"the loss from {fn} carries no gradient."
+        for g, w in zip(got, want):
+            if (g is None) != (w is None) or (g is not None and not close(g, w, atol=1e-6)):
+                return f"the gradients of {fn}'s loss differ from the reference on batch {tid}."
+        return None
     return judge
 
 
 def judge_graph(fn, own, other):
-    def judge(results, expected, check):
-        for tid in check.tasks:
-            out, err = _outputs(results, tid)
-            if err:
-                return Result(False, f"{fn} on batch {tid}: {err}")
-            loss = out["loss"]
-            if loss["shape"] != []:
-                return Result(False, f"{fn} must return a scalar (0-d) tensor, "
-                                     f"not shape {loss['shape']}.")
-            if not loss["requires_grad"] or loss["grad_own"] is None or all(
-                    g is None for g in loss["grad_own"]):
-                return Result(False, f"the loss from {fn} carries no gradient to the {own}: "
-                                     "was something detached, or turned into a number "
-                                     "with .item()?")
-            if loss["grad_other"]:
-                return Result(False, f"the loss from {fn} also sends gradient to the {other}; "
-                                     f"it should depend on the {own} only.")
-        return Result(True, f"a scalar tensor with gradient to the {own} only")
+    @per_task(f"{fn} on batch {{tid}}", f"a scalar tensor with gradient to the {own} only")
+    def judge(tid, out, want):
+        loss = out["loss"]
+        if loss["shape"] != []:
+            return f"{fn} must return a scalar (0-d) tensor, not shape {loss['shape']}."
+        if not loss["requires_grad"] or loss["grad_own"] is None or all(
+                g is None for g in loss["grad_own"]):
+            return (f"the loss from {fn} carries no gradient to the {own}: was something "
+                    "detached, or turned into a number with .item()?")
+        if loss["grad_other"]:
+            return (f"the loss from {fn} also sends gradient to the {other}; it should depend "
+                    f"on the {own} only.")
+        return None
     return judge
 
 
@@ -180,47 +184,35 @@ def judge_data_unchanged(results, expected, check):
     return Result(bool(ran), "data is left as it was" if ran else "none of your functions ran")
 
 
-def judge_params(results, expected, check):
-    for tid in check.tasks:
-        out, err = _outputs(results, tid)
-        if err:
-            return Result(False, f"update_rule: {err}")
-        for name, want in expected[tid]["params"].items():
-            if not close(out["params"][name], want, rtol=1e-4, atol=1e-6):
-                return Result(False, f"after update_rule, parameter {name} differs from the "
-                                     f"reference (batch {tid}).")
-    return Result(True, "parameters after the update match the reference")
+@per_task("update_rule", "parameters after the update match the reference")
+def judge_params(tid, out, want):
+    for name, want_p in want["params"].items():
+        if not close(out["params"][name], want_p, rtol=1e-4, atol=1e-6):
+            return f"after update_rule, parameter {name} differs from the reference (batch {tid})."
+    return None
 
 
-def judge_stop_iter(results, expected, check):
-    for tid in check.tasks:
-        out, err = _outputs(results, tid)
-        if err:
-            return Result(False, f"update_rule: {err}")
-        got = out["logged"].get("StopIter")
-        want = expected[tid]["logged"]["StopIter"]
-        if got != want:
-            return Result(False, f"update_rule stored StopIter={got} (batch {tid}); the "
-                                 f"reference stops the policy loop at iteration {want[0]:g} "
-                                 "(break once mpi_avg(kl) > 1.5 * target_kl, before the step).")
-    return Result(True, "stops at the reference iteration")
+@per_task("update_rule", "stops at the reference iteration")
+def judge_stop_iter(tid, out, want):
+    got, want = out["logged"].get("StopIter"), want["logged"]["StopIter"]
+    if got != want:
+        return (f"update_rule stored StopIter={got} (batch {tid}); the reference stops the "
+                f"policy loop at iteration {want[0]:g} (break once mpi_avg(kl) > "
+                "1.5 * target_kl, before the step).")
+    return None
 
 
 def judge_logged(keys):
-    def judge(results, expected, check):
-        for tid in check.tasks:
-            out, err = _outputs(results, tid)
-            if err:
-                return Result(False, f"update_rule: {err}")
-            for k in keys:
-                got, want = out["logged"].get(k), expected[tid]["logged"][k]
-                if got is None:
-                    return Result(False, f"update_rule did not store {k}: call "
-                                         f"logger.store({k}=...).")
-                if len(got) != len(want) or not close(got, want, rtol=1e-3, atol=1e-5):
-                    return Result(False, f"update_rule stored {k}={got} (batch {tid}); "
-                                         f"expected {[round(w, 6) for w in want]}.")
-        return Result(True, "every logged value matches the reference")
+    @per_task("update_rule", "every logged value matches the reference")
+    def judge(tid, out, want):
+        for k in keys:
+            got, want_k = out["logged"].get(k), want["logged"][k]
+            if got is None:
+                return f"update_rule did not store {k}: call logger.store({k}=...)."
+            if len(got) != len(want_k) or not close(got, want_k, rtol=1e-3, atol=1e-5):
+                return (f"update_rule stored {k}={got} (batch {tid}); "
+                        f"expected {[round(w, 6) for w in want_k]}.")
+        return None
     return judge
 
 
