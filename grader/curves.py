@@ -19,9 +19,6 @@ from __future__ import annotations
 import json
 import math
 import os
-import signal
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -29,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from .checks import Check
+from .sandbox import log_tail, spawn, stop
 
 ROOT = Path(__file__).resolve().parents[1]
 BANDS = ROOT / "results" / "bands.json"
@@ -112,9 +110,7 @@ def train_all(jobs: list[dict], procs: int | None = None, progress=None) -> list
             _run_pool(jobs, procs, progress, tmp, results, pending, running)
         finally:  # Ctrl-C, or any error here: no training run outlives the grader
             for proc, _, _ in running.values():
-                if proc.poll() is None:
-                    os.killpg(proc.pid, signal.SIGKILL)
-                proc.wait()
+                stop(proc)
     return results
 
 
@@ -132,14 +128,12 @@ def _run_pool(jobs, procs, progress, tmp, results, pending, running) -> None:
             running[i] = _start(jobs[i], Path(tmp) / str(i))
         for i, (proc, deadline, files) in list(running.items()):
             done = proc.poll() is not None
-            if not done and time.monotonic() < deadline and \
-                    files["log"].stat().st_size < MAX_OUTPUT_BYTES:
+            timed_out = not done and time.monotonic() >= deadline
+            if not (done or timed_out or files["log"].stat().st_size >= MAX_OUTPUT_BYTES):
                 continue
-            if not done:
-                os.killpg(proc.pid, signal.SIGKILL)  # the worker and anything it started
-            proc.wait()
+            stop(proc)
             results[i] = _result(jobs[i], proc, files, done)
-            if not done and time.monotonic() >= deadline:
+            if timed_out:
                 skip[group(jobs[i])] = (f"not run: an earlier {jobs[i]['lab']} run took "
                                         "longer than its limit")
             elif "error" in results[i]:
@@ -159,13 +153,7 @@ def _start(job: dict, base: Path):
     files = {"job": base.with_suffix(".job.json"), "result": base.with_suffix(".result.json"),
              "log": base.with_suffix(".log")}
     files["job"].write_text(json.dumps(job))
-    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", MPLBACKEND="Agg")
-    env.pop("SPINUP_LITE_IN_MPI", None)
-    with open(files["log"], "wb") as log:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "grader.train_worker", str(files["job"]), str(files["result"])],
-            cwd=str(ROOT), env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=log,
-            start_new_session=True)
+    proc = spawn("grader.train_worker", [files["job"], files["result"]], files["log"])
     return proc, time.monotonic() + job["limit_s"], files
 
 
@@ -180,7 +168,7 @@ def _result(job: dict, proc, files: dict, finished: bool) -> dict:
     try:
         out = json.loads(files["result"].read_text())
     except (OSError, ValueError):
-        tail = files["log"].read_bytes()[-300:].decode(errors="replace").strip()
+        tail = log_tail(files["log"])
         detail = f"; its last output: {tail}" if tail else ""
         return {"error": f"{where}: the training process ended without a result "
                          f"(exit code {proc.returncode}){detail}"}

@@ -11,11 +11,7 @@ writes them by executing notebooks/solutions/).
 from __future__ import annotations
 
 import json
-import os
 import re
-import signal
-import subprocess
-import sys
 import tempfile
 import time
 from pathlib import Path
@@ -23,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from .checks import Check
+from .sandbox import log_tail, spawn, stop
 
-ROOT = Path(__file__).resolve().parents[1]
 LAB = "notebook1"
 FILENAME = "actor_critic_by_hand.ipynb"
 EXPECTED = Path(__file__).resolve().parent / "data" / "notebook1.json"
@@ -50,25 +46,19 @@ def run_notebook(path: Path, limit_s: float = LIMIT_S) -> dict:
     with tempfile.TemporaryDirectory(prefix="grader_nb_") as tmp:
         names, result = Path(tmp) / "names.json", Path(tmp) / "result.json"
         names.write_text(json.dumps(list(POINTS)))
-        env = dict(os.environ, PYTHONPATH=str(ROOT))
-        with open(Path(tmp) / "log.txt", "wb") as log:
-            proc = subprocess.Popen(
-                [sys.executable, "-m", "grader.notebook_worker", str(path), str(names),
-                 str(result)], cwd=str(ROOT), env=env, stdin=subprocess.DEVNULL, stdout=log,
-                stderr=log, start_new_session=True)
-            deadline = time.monotonic() + limit_s
-            while proc.poll() is None and time.monotonic() < deadline:
-                time.sleep(0.1)
-            if proc.poll() is None:
-                os.killpg(proc.pid, signal.SIGKILL)  # the worker and its kernel
-                proc.wait()
-                return {"answers": {}, "errors": [{
-                    "error": f"the notebook took longer than {limit_s:g} s to run and was stopped",
-                    "source": ""}]}
+        proc = spawn("grader.notebook_worker", [path, names, result], Path(tmp) / "log.txt")
+        deadline = time.monotonic() + limit_s
+        while proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.1)
+        if proc.poll() is None:
+            stop(proc)  # the worker and its kernel
+            return {"answers": {}, "errors": [{
+                "error": f"the notebook took longer than {limit_s:g} s to run and was stopped",
+                "source": ""}]}
         if not result.is_file():
-            tail = (Path(tmp) / "log.txt").read_bytes()[-300:].decode(errors="replace")
+            tail = log_tail(Path(tmp) / "log.txt")
             return {"answers": {}, "errors": [{"error": f"the notebook could not be run: "
-                                                        f"{tail.strip()}", "source": ""}]}
+                                                        f"{tail}", "source": ""}]}
         return json.loads(result.read_text())
 
 

@@ -47,49 +47,67 @@ def run_tasks(lab: str, path: str, tasks: list[dict], timeout_s: float = 30.0) -
     return results
 
 
-def _run_worker(lab, path, tasks_file, results_file, log_file, n_tasks, timeout_s):
+def spawn(module: str, args, log_file) -> subprocess.Popen:
+    """Start ``python -m module *args`` from the repo root, its output going to ``log_file``.
+
+    It gets a session of its own, so that :func:`stop` reaches everything it
+    starts (a notebook kernel, say), and one thread, as training does.
+    """
     env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", MPLBACKEND="Agg")
     env.pop("SPINUP_LITE_IN_MPI", None)
     with open(log_file, "wb") as log:
-        proc = subprocess.Popen(
-            [sys.executable, "-m", "grader.worker", lab, str(path), tasks_file, results_file],
-            cwd=str(ROOT), env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=log,
-            start_new_session=True)
-        got, seen = {}, 0
-        deadline = time.monotonic() + STARTUP_S + timeout_s
-        reason = None
-        while True:
-            # Read once: the worker may be halfway through a line; only lines that end
-            # in a newline are complete.
-            complete = Path(results_file).read_text().split("\n")[:-1]
-            for line in complete[seen:]:
-                record = json.loads(line)
-                if "import_error" in record:
-                    got["import_error"] = record["import_error"]
-                else:
-                    got[record["id"]] = {k: v for k, v in record.items() if k != "id"}
-                deadline = time.monotonic() + timeout_s
-            seen = len(complete)
-            if "import_error" in got or seen >= n_tasks:
-                break
-            if proc.poll() is not None:
-                reason = _exit_reason(proc.returncode, log_file)
-                break
-            if time.monotonic() > deadline:
-                reason = f"took longer than {timeout_s:g} s (an infinite loop?) and was stopped"
-                break
-            if os.path.getsize(log_file) > MAX_OUTPUT_BYTES:
-                reason = f"printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB and was stopped"
-                break
-            time.sleep(0.02)
-        if proc.poll() is None:
-            os.killpg(proc.pid, signal.SIGKILL)  # the worker and anything it started
-        proc.wait()
+        return subprocess.Popen([sys.executable, "-m", module, *map(str, args)], cwd=str(ROOT),
+                                env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=log,
+                                start_new_session=True)
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """Kill ``proc`` and everything it started, if it is still running; then reap it."""
+    if proc.poll() is None:
+        os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+
+
+def log_tail(log_file, n: int = 300) -> str:
+    """The last ``n`` bytes a process printed, as text."""
+    return Path(log_file).read_bytes()[-n:].decode(errors="replace").strip()
+
+
+def _run_worker(lab, path, tasks_file, results_file, log_file, n_tasks, timeout_s):
+    proc = spawn("grader.worker", [lab, path, tasks_file, results_file], log_file)
+    got, seen = {}, 0
+    deadline = time.monotonic() + STARTUP_S + timeout_s
+    reason = None
+    while True:
+        # Read once: the worker may be halfway through a line; only lines that end
+        # in a newline are complete.
+        complete = Path(results_file).read_text().split("\n")[:-1]
+        for line in complete[seen:]:
+            record = json.loads(line)
+            if "import_error" in record:
+                got["import_error"] = record["import_error"]
+            else:
+                got[record["id"]] = {k: v for k, v in record.items() if k != "id"}
+            deadline = time.monotonic() + timeout_s
+        seen = len(complete)
+        if "import_error" in got or seen >= n_tasks:
+            break
+        if proc.poll() is not None:
+            reason = _exit_reason(proc.returncode, log_file)
+            break
+        if time.monotonic() > deadline:
+            reason = f"took longer than {timeout_s:g} s (an infinite loop?) and was stopped"
+            break
+        if os.path.getsize(log_file) > MAX_OUTPUT_BYTES:
+            reason = f"printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB and was stopped"
+            break
+        time.sleep(0.02)
+    stop(proc)
     return got, reason
 
 
 def _exit_reason(code: int, log_file: str) -> str:
-    tail = Path(log_file).read_bytes()[-300:].decode(errors="replace").strip()
+    tail = log_tail(log_file)
     detail = f"; its last output: {tail}" if tail else ""
     if code is not None and code < 0:
         return f"your code crashed the process (signal {-code}){detail}"
