@@ -56,7 +56,8 @@ def grade(folder, labs=LABS, only: str | None = None, envs=tuple(ENVS), progress
     of each training run as it ends. Each lab's numbers checks come first,
     then its curve checks.
     """
-    folder = Path(folder)
+    # Workers run from the repo root: a path relative to here would not be found there.
+    folder = Path(folder).resolve()
     code_labs = [lab for lab in labs if lab in LABS]
     graded = []
     if only in (None, "numbers"):

@@ -201,6 +201,14 @@ def test_cli_writes_results_json_for_a_zip_with_one_lab(tmp_path):
     assert os.path.exists(out.with_name("results_summary.json"))
 
 
+def test_a_relative_submission_path_is_found_from_any_folder(tmp_path, monkeypatch):
+    (tmp_path / "sub").mkdir()
+    (tmp_path / "sub" / "vpg.py").write_text((ROOT / "solutions" / "vpg.py").read_text())
+    monkeypatch.chdir(tmp_path)
+    graded = grade("sub", labs=["vpg"], only="numbers")
+    assert summary(graded)["score"] == NUMBERS_POINTS
+
+
 def test_cli_grades_one_lab_and_exits_zero_whatever_the_score(tmp_path):
     out = tmp_path / "results.json"
     result = run_script("-m", "grader", "--lab", "ppo", "--out", out, cwd=ROOT, check=0)
