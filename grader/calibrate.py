@@ -75,7 +75,7 @@ def train(labs, envs, fresh: int) -> None:
                     jobs += [dict(curves.make_job(lab, path, env_id, seed), impl=name)
                              for env_id in envs for seed in SEEDS]
         jobs = [j for j in jobs if (j["impl"], j["lab"], j["env_id"], j["seed"]) not in done]
-        jobs.sort(key=lambda j: -ENVS[j["env_id"]]["limit_s"])
+        jobs = curves.longest_first(jobs)
         print(f"{len(jobs)} runs to do", flush=True)
         with open(RUNS, "a") as log:
             def record(job, result):

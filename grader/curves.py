@@ -269,5 +269,9 @@ def order_for_grading(jobs: list[dict]) -> list[dict]:
         if job["env_id"] == cheapest:
             first.setdefault(job["lab"], i)
     rest = [j for i, j in enumerate(jobs) if i not in first.values()]
-    rest.sort(key=lambda j: -ENVS[j["env_id"]]["limit_s"])
-    return [jobs[i] for i in first.values()] + rest
+    return [jobs[i] for i in first.values()] + longest_first(rest)
+
+
+def longest_first(jobs: list[dict]) -> list[dict]:
+    """The jobs, the slowest envs first: that packs the runs best onto the cores."""
+    return sorted(jobs, key=lambda j: -ENVS[j["env_id"]]["limit_s"])

@@ -74,8 +74,7 @@ def train(labs, envs):
             jobs += [curves.make_job(lab, SOLUTIONS / f"{lab}.py", env_id, seed,
                                      output_dir=str(run_dir(env_id, lab, seed)))
                      for seed in BAND_SEEDS]
-    # Longest first packs the runs best onto the cores.
-    jobs.sort(key=lambda j: -ENVS[j["env_id"]]["limit_s"])
+    jobs = curves.longest_first(jobs)
     start = time.time()
     results = curves.train_all(
         jobs, progress=lambda job, result: print(curves.describe(job, result), flush=True))
