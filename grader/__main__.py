@@ -20,6 +20,7 @@ from .curves import describe
 from .grade import DEFAULT_LABS, LABS, grade, table, write_reports
 from .notebook import FILENAME as NOTEBOOK_FILE
 from .notebook import LAB as NOTEBOOK
+from .sandbox import SANDBOX
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = Path("data") / "grader" / "results.json"  # data/ is git-ignored
@@ -34,6 +35,31 @@ def submission_folder(path: Path, tmp: str) -> Path:
         found = [p for p in found if "__MACOSX" not in p.parts]
         return found[0].parent if found else Path(tmp)
     return path
+
+
+def add_sandbox_flags(parser: argparse.ArgumentParser) -> None:
+    """The flags that say how student code runs (``grader.sandbox.SANDBOX``)."""
+    parser.add_argument(
+        "--workers",
+        type=int,
+        help="training runs at a time (default: the CPUs this process may use, within its memory)",
+    )
+    parser.add_argument(
+        "--worker-memory-mb",
+        type=int,
+        help="memory cap of one worker in MB (default: its share of the memory this "
+        "process may use, 400 to 2048)",
+    )
+    parser.add_argument(
+        "--as-user",
+        help="run student code as this unprivileged user (the autograder does, as root)",
+    )
+
+
+def configure_sandbox(args) -> None:
+    SANDBOX.workers = args.workers
+    SANDBOX.memory_mb = args.worker_memory_mb
+    SANDBOX.user = args.as_user
 
 
 def main(argv=None) -> int:
@@ -54,7 +80,9 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--out", default=str(DEFAULT_OUT), help="where to write results.json (and its summary)"
     )
+    add_sandbox_flags(parser)
     args = parser.parse_args(argv)
+    configure_sandbox(args)
 
     labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
     default = ROOT / ("notebooks" if labs == [NOTEBOOK] else "labs")

@@ -9,7 +9,7 @@ Two measurements, with the settings, band and threshold the grader uses:
    ``len(SEEDS)`` seeds, so every such subset of the fresh seeds is a trial; the
    false-failure rate is the fraction of those trials below the threshold.
 2. Power: every known-wrong and known-right implementation of each lab's
-   grading module (grader/labs/<lab>.py), trained with the grading seeds: which
+   self-test (grader/selftest/<lab>.py), trained with the grading seeds: which
    curve checks fail.
 
 Each finished run is appended to results/calibration/runs.jsonl at once, with
@@ -35,7 +35,7 @@ from spinup_lite.algos import LABS
 from . import curves
 from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, learning_score
 from .implementations import materialise
-from .labs import ALTERNATIVES, MUTANTS
+from .selftest import ALTERNATIVES, MUTANTS, READINGS
 
 FRESH_SEED0 = 2000
 OUT = BANDS.parent / "calibration"
@@ -57,6 +57,12 @@ def done_runs() -> dict[tuple, dict]:
     }
 
 
+def trained_variants() -> dict:
+    """The mutants and alternatives whose curves are calibrated: a reading of the logged
+    values (``READINGS``) trains exactly as the reference does, so it is left out."""
+    return {name: v for name, v in {**MUTANTS, **ALTERNATIVES}.items() if name not in READINGS}
+
+
 def train(labs, envs, fresh: int) -> None:
     done = done_runs()
     OUT.mkdir(parents=True, exist_ok=True)
@@ -71,7 +77,7 @@ def train(labs, envs, fresh: int) -> None:
                     )
                     for seed in range(FRESH_SEED0, FRESH_SEED0 + fresh)
                 ]
-            for name, (mlab, _, _) in {**MUTANTS, **ALTERNATIVES}.items():
+            for name, (mlab, _, _) in trained_variants().items():
                 if mlab == lab:
                     path = materialise(name, Path(tmp) / name) / f"{lab}.py"
                     jobs += [
@@ -138,7 +144,7 @@ def summarise(labs, envs) -> dict:
                 "disjoint_failed": int(sum(t < band["threshold"] for t in disjoint)),
                 "seeds_below_threshold": int(sum(s < band["threshold"] for s in fresh)),
             }
-        for name, (mlab, _, _) in {**MUTANTS, **ALTERNATIVES}.items():
+        for name, (mlab, _, _) in trained_variants().items():
             if mlab != lab:
                 continue
             verdicts = {}

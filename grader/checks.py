@@ -240,16 +240,23 @@ def judge_state(key: str, symbol: str, logged: str):
 
 
 def judge_logged(keys):
+    """Every logged value matches the reference's, or another reading that the lab's
+    docstring accepts (``logged_also``, from the lab's ``READINGS``)."""
+
     @per_task("update_rule", "every logged value matches the reference")
     def judge(tid, out, want):
         for k in keys:
-            got, want_k = out["logged"].get(k), want["logged"][k]
+            got = out["logged"].get(k)
+            accepted = [want["logged"][k], *want.get("logged_also", {}).get(k, [])]
             if got is None:
                 return f"update_rule did not store {k}: call logger.store({k}=...)."
-            if len(got) != len(want_k) or not close(got, want_k, rtol=1e-3, atol=1e-5):
+            if not any(
+                len(got) == len(a) and close(got, a, rtol=1e-3, atol=1e-5) for a in accepted
+            ):
                 return (
-                    f"update_rule stored {k}={got} (batch {tid}); "
-                    f"expected {[round(w, 6) for w in want_k]}."
+                    f"update_rule stored {k}={got} (batch {tid}); expected "
+                    + " or ".join(str([round(w, 6) for w in a]) for a in accepted)
+                    + " (see the docstring for when each is measured)."
                 )
         return None
 
@@ -340,6 +347,49 @@ def shared_checks(lab, grad_tasks, all_tasks, logged, points, update_extra=()) -
             judge_logged(logged),
         ),
     ]
+
+
+class _Reads(dict):
+    """A dict that notes every key read from it, and from the dicts inside it."""
+
+    def __init__(self, data: dict, path: tuple, log: set):
+        super().__init__(data)
+        self._path, self._log = path, log
+
+    def __getitem__(self, key):
+        self._log.add((*self._path, key))
+        value = super().__getitem__(key)
+        return _Reads(value, (*self._path, key), self._log) if isinstance(value, dict) else value
+
+    def get(self, key, default=None):
+        return self[key] if key in self else default
+
+
+def what_checks_read(checks, expected: dict, must_pass: bool = True) -> dict:
+    """The part of one lab's ``expected`` (``{task id: outputs}``) that ``checks`` read.
+
+    Each check is judged with the expected outputs as the student's, so that it
+    passes and reads all it ever reads; only those values are kept. The student
+    handout's expected values and the mistakes' outputs are cut down this way to
+    what the visible checks need, so that they hold no hidden check's value. A
+    check that fails even so (a mutant's graph check, say) is an error when
+    ``must_pass``, and otherwise left out: its outputs could never be matched.
+    """
+    log: set = set()
+    as_student = {tid: {"outputs": outputs} for tid, outputs in expected.items()}
+    for check in checks:
+        reads: set = set()
+        passed = check.judge(as_student, _Reads(expected, (), reads), check).passed
+        assert passed or not must_pass, f"{check.name} fails on the outputs it expects"
+        log |= reads if passed else set()
+    leaves = [p for p in log if not any(q[: len(p)] == p and q != p for q in log)]
+    out: dict = {}
+    for path in leaves:
+        value, node = expected, out
+        for key in path[:-1]:
+            value, node = value[key], node.setdefault(key, {})
+        node[path[-1]] = value[path[-1]]
+    return out
 
 
 def value_tasks(tasks: dict) -> dict:

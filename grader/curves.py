@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
-import tempfile
 import time
 from pathlib import Path
 
@@ -28,7 +26,7 @@ import numpy as np
 from spinup_lite.algos import LABS, get_lab
 
 from .checks import Check
-from .sandbox import MAX_OUTPUT_BYTES, log_tail, spawn, stop
+from .sandbox import MAX_OUTPUT_BYTES, SANDBOX, log_tail, private_dir, spawn, stop
 
 ROOT = Path(__file__).resolve().parents[1]
 BANDS = ROOT / "results" / "bands.json"
@@ -109,11 +107,11 @@ def train_all(jobs: list[dict], procs: int | None = None, progress=None) -> list
     update would hang them all. A run that fails skips the other seeds of its
     group on the same env: that check has failed already.
     """
-    procs = procs or os.cpu_count() or 1
+    procs = procs or SANDBOX.pool()
     results: list[dict | None] = [None] * len(jobs)
     pending = list(range(len(jobs)))
     running = {}  # job index -> (process, deadline, files)
-    with tempfile.TemporaryDirectory(prefix="grader_curves_") as tmp:
+    with private_dir("grader_curves_") as tmp:
         try:
             _run_pool(jobs, procs, progress, tmp, results, pending, running)
         finally:  # Ctrl-C, or any error here: no training run outlives the grader
@@ -133,7 +131,7 @@ def _run_pool(jobs, procs, progress, tmp, results, pending, running) -> None:
                 if progress:
                     progress(jobs[i], results[i])
                 continue
-            running[i] = _start(jobs[i], Path(tmp) / str(i))
+            running[i] = _start(jobs[i], Path(tmp) / str(i), procs)
         for i, (proc, deadline, files) in list(running.items()):
             done = proc.poll() is not None
             timed_out = not done and time.monotonic() >= deadline
@@ -159,14 +157,14 @@ def group(job: dict) -> str:
     return job.get("group", job["lab"])
 
 
-def _start(job: dict, base: Path):
+def _start(job: dict, base: Path, concurrent: int):
     files = {
         "job": base.with_suffix(".job.json"),
         "result": base.with_suffix(".result.json"),
         "log": base.with_suffix(".log"),
     }
     files["job"].write_text(json.dumps(job))
-    proc = spawn("grader.train_worker", [files["job"], files["result"]], files["log"])
+    proc = spawn("grader.train_worker", [files["job"], files["result"]], files["log"], concurrent)
     return proc, time.monotonic() + job["limit_s"], files
 
 

@@ -14,9 +14,13 @@ from .curves import CURVE_CHECKS, ENVS, SEEDS, grade_curves
 from .labs import CHECKS, TASKS
 from .notebook import LAB as NOTEBOOK
 from .notebook import NOTEBOOK_CHECKS, grade_notebook
-from .sandbox import run_tasks
+from .sandbox import run_many
 
-EXPECTED = Path(__file__).resolve().parent / "data" / "expected.json"
+DATA = Path(__file__).resolve().parent / "data"  # from python -m grader.make_expected
+EXPECTED = DATA / "expected.json"
+MISTAKES = DATA / "mistakes.json"  # the self-test's mutants' outputs, for the feedback
+# Present in the student handout (python -m grader.package): it has the visible checks only.
+HANDOUT = DATA / "handout.json"
 LABS = tuple(REGISTERED)  # every registered lab, in registration order
 # Lesson 10's assignment: what `python -m grader` grades when no --lab is given.
 DEFAULT_LABS = ("ppo", "vpg")
@@ -33,23 +37,59 @@ class Graded:
         return self.check.points if self.result.passed else 0.0
 
 
-def grade_lab(lab: str, folder: Path, checks: list[Check]) -> list[Graded]:
-    path = folder / f"{lab}.py"
-    if not path.is_file():
-        missing = Result(False, f"no {lab}.py in the submission: the {lab} lab scores 0")
-        return [Graded(c, missing) for c in checks]
-    expected = json.loads(EXPECTED.read_text())[lab]
-    needed = {tid for c in checks for tid in c.tasks}
-    tasks = [t for tid, t in TASKS[lab].items() if tid in needed]
-    results = run_tasks(lab, str(path), tasks)
-    graded = []
-    for check in checks:
-        try:
-            result = check.judge(results, expected, check)
-        except Exception as exc:  # noqa: BLE001 - a malformed output must not stop grading
-            result = Result(False, f"could not read your outputs ({type(exc).__name__}: {exc})")
-        graded.append(Graded(check, result))
+def gradable(check: Check) -> bool:
+    """Every check, except in the student handout, which has the visible ones only."""
+    return check.visibility == "visible" or not HANDOUT.is_file()
+
+
+def grade_numbers(folder: Path, labs) -> list[Graded]:
+    """The numbers checks of ``labs``, each lab's tasks in a worker of its own, side by side."""
+    expected = json.loads(EXPECTED.read_text())
+    mistakes = json.loads(MISTAKES.read_text())
+    graded, jobs = [], []
+    for lab in labs:
+        checks = [c for c in CHECKS if c.lab == lab and gradable(c)]
+        path = folder / f"{lab}.py"
+        if not path.is_file():
+            missing = Result(False, f"no {lab}.py in the submission: the {lab} lab scores 0")
+            graded += [Graded(c, missing) for c in checks]
+            continue
+        needed = {tid for c in checks for tid in c.tasks}
+        jobs.append((lab, checks, [t for tid, t in TASKS[lab].items() if tid in needed], path))
+    outputs = run_many([(lab, str(path), tasks) for lab, _, tasks, path in jobs])
+    for (lab, checks, _, _), results in zip(jobs, outputs):
+        for check in checks:
+            try:
+                result = check.judge(results, expected[lab], check)
+            except Exception as exc:  # noqa: BLE001 - a malformed output must not stop grading
+                result = Result(False, f"could not read your outputs ({type(exc).__name__}: {exc})")
+            if not result.passed and check.visibility == "visible":
+                result.message += name_the_mistake(check, results, mistakes.get(lab, {}))
+            graded.append(Graded(check, result))
     return graded
+
+
+def name_the_mistake(check: Check, results: dict, mistakes: dict) -> str:
+    """Which known mistake the student's outputs on ``check`` match, if any, as a sentence.
+
+    Each mutant of the self-test was run on the visible checks' tasks
+    (``data/mistakes.json``); the check is judged again with a mutant's outputs
+    in place of the reference's, and passing means the student's code behaves as
+    that mistake does.
+    """
+    for mutant in mistakes.values():
+        if not all(tid in mutant["outputs"] for tid in check.tasks):
+            continue
+        try:
+            matches = check.judge(results, mutant["outputs"], check).passed
+        except Exception:  # noqa: BLE001 - a mutant's outputs may lack what this check reads
+            continue
+        if matches:
+            return (
+                " Your outputs here are exactly what code with this mistake gives: "
+                + mutant["mistake"]
+            )
+    return ""
 
 
 def grade(
@@ -68,10 +108,10 @@ def grade(
     code_labs = [lab for lab in labs if lab in LABS]
     graded = []
     if only in (None, "numbers"):
-        for lab in code_labs:
-            checks = [c for c in CHECKS if c.lab == lab]
-            say(f"{lab}: {len(checks)} numbers checks on frozen batches (seconds)")
-            graded += grade_lab(lab, folder, checks)
+        n = sum(c.lab in code_labs for c in CHECKS if gradable(c))
+        if code_labs:
+            say(f"{', '.join(code_labs)}: {n} numbers checks on frozen batches (seconds)")
+            graded += grade_numbers(folder, code_labs)
     if only in (None, "curves") and code_labs:
         runs = len(code_labs) * len(envs) * len(SEEDS)
         say(
@@ -81,6 +121,10 @@ def grade(
         verdicts = grade_curves(folder, code_labs, envs, progress)
         graded += [Graded(c, Result(*verdicts[c.name])) for c in CURVE_CHECKS if c.name in verdicts]
     if only in (None, "numbers") and NOTEBOOK in labs:
+        if HANDOUT.is_file():
+            raise ValueError(
+                "notebook 1 is graded by the autograder; its own check cells say right or wrong"
+            )
         verdicts = grade_notebook(folder)
         graded += [Graded(c, Result(*verdicts[c.name])) for c in NOTEBOOK_CHECKS]
     return sorted(graded, key=lambda g: labs.index(g.check.lab))

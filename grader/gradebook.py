@@ -1,22 +1,79 @@
 """Grade a folder of submissions: one results.json each, and a CSV gradebook.
 
     python -m grader.gradebook submissions/ --out graded/ [--only numbers|curves] [--lab LAB ...]
+    mpiexec -n N python -m mpi4py.futures -m grader.gradebook submissions/ --out graded/
 
 Each entry of ``submissions/`` (a folder or a .zip, named after the student) is
 graded as ``python -m grader --submission`` would; ``graded/<name>/results.json``
-and ``graded/gradebook.csv`` (student, one column per lab graded, total) are written.
+and ``graded/gradebook.csv`` (student, one column per lab graded, total) are
+written. Under ``mpi4py.futures`` (the MPI that spinup_lite already ships; it
+runs unchanged over a hostfile or under Slurm's ``srun``) rank 0 hands out one
+submission at a time to the other N − 1 processes; alone, it grades them one
+after another, with the same results.
+
+- A submission that cannot be graded (a broken .zip, say) is recorded as
+  failed, with the reason; it never stops the others. Student code that
+  crashes or hangs is already contained by the grader's own workers.
+- Re-running resumes: a submission with a results.json is skipped (its
+  results.json is written last, in one rename, so a half-graded one never
+  counts as done). ``--regrade`` grades everything again.
+- A progress line on stderr gives done, failed and the ETA.
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import json
+import os
 import sys
 import tempfile
+import time
+import traceback
 from pathlib import Path
 
-from .__main__ import submission_folder
+from .__main__ import add_sandbox_flags, configure_sandbox, submission_folder
 from .grade import DEFAULT_LABS, LABS, grade, summary, write_reports
+
+
+def grade_one(entry: str, out: str, labs: list[str], only: str | None, sandbox: dict) -> dict:
+    """Grade one submission into ``out/<name>/``; ``{"name", "summary"}`` or ``{"name", "error"}``.
+
+    Runs in whichever process the pool gives it, so it sets the sandbox itself.
+    """
+    name = Path(entry).stem
+    try:
+        configure_sandbox(argparse.Namespace(**sandbox))
+        with tempfile.TemporaryDirectory() as tmp:
+            graded = grade(submission_folder(Path(entry), tmp), labs, only=only)
+        folder = Path(out) / name
+        staging = Path(out) / f".{name}.partial"
+        write_reports(graded, str(staging / "results.json"))
+        folder.mkdir(parents=True, exist_ok=True)
+        os.replace(staging / "results_summary.json", folder / "results_summary.json")
+        os.replace(staging / "results.json", folder / "results.json")  # last: it means "done"
+        staging.rmdir()
+        return {"name": name, "summary": summary(graded)}
+    except Exception as exc:  # noqa: BLE001 - one submission must never stop the others
+        tail = traceback.format_exc(limit=2).strip().splitlines()[-1]
+        return {"name": name, "error": f"{type(exc).__name__}: {exc} ({tail})"}
+
+
+def pool():
+    """An executor over the MPI processes when run under mpi4py.futures, else None."""
+    from spinup_lite.mpi import num_procs
+
+    if num_procs() > 1 or "mpi4py.futures" in sys.modules:
+        from mpi4py.futures import MPIPoolExecutor
+
+        return MPIPoolExecutor()
+    return None
+
+
+def progress(done: int, failed: int, total: int, start: float) -> str:
+    elapsed = time.monotonic() - start
+    eta = elapsed / done * (total - done) if done else float("nan")
+    return f"graded {done}/{total} ({failed} failed), {elapsed:.0f} s so far, ETA {eta:.0f} s"
 
 
 def main(argv=None) -> int:
@@ -32,8 +89,13 @@ def main(argv=None) -> int:
         action="append",
         help=f"grade this lab (repeat for several; default: {', '.join(DEFAULT_LABS)})",
     )
+    parser.add_argument("--regrade", action="store_true", help="grade graded ones again")
+    add_sandbox_flags(parser)
     args = parser.parse_args(argv)
     labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
+    sandbox = dict(
+        workers=args.workers, worker_memory_mb=args.worker_memory_mb, as_user=args.as_user
+    )
     entries = sorted(
         p for p in Path(args.submissions).iterdir() if p.is_dir() or p.suffix == ".zip"
     )
@@ -42,19 +104,42 @@ def main(argv=None) -> int:
         return 2
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "gradebook.csv", "w", newline="") as f:
-        book = csv.writer(f)
-        book.writerow(["student", *labs, "total"])
-        for entry in entries:
-            with tempfile.TemporaryDirectory() as tmp:
-                graded = grade(submission_folder(entry, tmp), labs, only=args.only)
-            write_reports(graded, str(out / entry.stem / "results.json"))
-            s = summary(graded)
-            scores = [s["labs"][lab]["score"] for lab in labs] + [s["score"]]
-            book.writerow([entry.stem, *(f"{x:g}" for x in scores)])
-            print(f"{entry.stem}: {s['score']:g} / {s['max_score']:g}", flush=True)
+    todo = [e for e in entries if args.regrade or not (out / e.stem / "results.json").is_file()]
+    print(f"{len(entries) - len(todo)} already graded, {len(todo)} to grade", file=sys.stderr)
+    failed: dict[str, str] = {}
+    start = time.monotonic()
+    jobs = [(str(e), str(out), labs, args.only, sandbox) for e in todo]
+    executor = pool()
+    results = executor.starmap(grade_one, jobs) if executor else (grade_one(*j) for j in jobs)
+    for done, result in enumerate(results, start=1):
+        if "error" in result:
+            failed[result["name"]] = result["error"]
+            print(f"{result['name']}: could not be graded: {result['error']}", file=sys.stderr)
+        else:
+            s = result["summary"]
+            print(f"{result['name']}: {s['score']:g} / {s['max_score']:g}", flush=True)
+        print(progress(done, len(failed), len(todo), start), file=sys.stderr, flush=True)
+    if executor:
+        executor.shutdown()
+    write_gradebook(out, entries, labs, failed)
     print(f"Wrote {out / 'gradebook.csv'}")
     return 0
+
+
+def write_gradebook(out: Path, entries, labs, failed: dict[str, str]) -> None:
+    """gradebook.csv from every submission's results_summary.json (this run's and earlier)."""
+    with open(out / "gradebook.csv", "w", newline="") as f:
+        book = csv.writer(f)
+        book.writerow(["student", *labs, "total", "note"])
+        for entry in entries:
+            report = out / entry.stem / "results_summary.json"
+            if entry.stem in failed or not report.is_file():
+                note = failed.get(entry.stem, "not graded")
+                book.writerow([entry.stem, *[""] * len(labs), "", note])
+                continue
+            s = json.loads(report.read_text())
+            scores = [s["labs"].get(lab, {}).get("score", 0) for lab in labs] + [s["score"]]
+            book.writerow([entry.stem, *(f"{x:g}" for x in scores), ""])
 
 
 if __name__ == "__main__":

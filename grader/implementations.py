@@ -1,6 +1,6 @@
 """Known-wrong and known-right implementations, written out as submissions.
 
-Each lab's grading module (``grader/labs/<lab>.py``) declares its ``MUTANTS``
+Each lab's self-test module (``grader/selftest/<lab>.py``) declares its ``MUTANTS``
 (each must fail at least its ``MUST_CATCH`` checks) and ``ALTERNATIVES`` (each
 must score every point) as edits of ``solutions/<lab>.py``: kept as edits, not
 copies, so that they follow every change to the reference. ``materialise``
@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .labs import ALTERNATIVES, MUTANTS
+from .selftest import ALTERNATIVES, MUTANTS
 
 ROOT = Path(__file__).resolve().parents[1]
 

@@ -3,8 +3,12 @@
     python -m grader.make_expected
 
 writes grader/data/cases.pt (the batches and frozen networks),
-grader/data/expected.json (what solutions/ returns on every task) and
-grader/data/notebook1.json (the answers of the executed solution notebook 1).
+grader/data/expected.json (what solutions/ returns on every task, and the
+logged values of the other readings that the docstrings accept, ``READINGS``),
+grader/data/mistakes.json (what each mutant returns on the tasks of the
+visible checks, so that feedback can name the mistake a student's outputs
+match) and grader/data/notebook1.json (the answers of the executed solution
+notebook 1).
 All are committed: grading needs neither solutions/ nor this script. Run it after
 changing a case, a task or a reference solution; tests/test_grader.py fails
 while the committed files are out of date.
@@ -14,28 +18,98 @@ from __future__ import annotations
 
 import json
 import sys
+import tempfile
+from pathlib import Path
 
 import torch
 
 from grader import notebook
 from grader.cases import build_cases
-from grader.checks import checks_table
-from grader.labs import TASKS
-from grader.sandbox import ROOT, run_tasks
+from grader.checks import V, checks_table, what_checks_read
+from grader.implementations import materialise
+from grader.labs import CHECKS, TASKS
+from grader.sandbox import ROOT, SANDBOX, run_many
+from grader.selftest import MUTANTS, READINGS
 
 DATA = ROOT / "grader" / "data"
+MISTAKES = DATA / "mistakes.json"
+
+
+def run_all(jobs: dict[str, tuple[str, str, list[dict]]]) -> dict[str, dict]:
+    """``{name: results}`` of ``{name: (lab, path, tasks)}``, as many at a time as the pool."""
+    names, width, out = list(jobs), SANDBOX.pool(), {}
+    for i in range(0, len(names), width):
+        chunk = names[i : i + width]
+        out.update(zip(chunk, run_many([jobs[name] for name in chunk])))
+    return out
 
 
 def reference_outputs() -> dict:
-    """``{lab: {task id: outputs}}`` of solutions/ on the committed cases."""
+    """``{lab: {task id: outputs}}`` of solutions/ on the committed cases.
+
+    An update task's outputs also hold ``logged_also``: for each logged key that
+    a reading in ``READINGS`` logs differently, the values that reading logs.
+    """
+    jobs = {
+        lab: (lab, str(ROOT / "solutions" / f"{lab}.py"), list(tasks.values()))
+        for lab, tasks in TASKS.items()
+    }
     expected = {}
-    for lab, tasks in TASKS.items():
-        results = run_tasks(lab, str(ROOT / "solutions" / f"{lab}.py"), list(tasks.values()))
+    for lab, results in run_all(jobs).items():
         errors = {tid: r["error"] for tid, r in results.items() if "error" in r}
         if errors:
             raise RuntimeError(f"the reference {lab} failed: {errors}")
         expected[lab] = {tid: r["outputs"] for tid, r in results.items()}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, results in _run_edits(READINGS, Path(tmp), "update").items():
+            lab, _, _, keys = READINGS[name]
+            for tid, r in results.items():
+                if "error" in r:
+                    raise RuntimeError(f"the reading {name} failed on {tid}: {r['error']}")
+                want = expected[lab][tid]
+                for key in keys:
+                    got = r["outputs"]["logged"][key]
+                    also = want.setdefault("logged_also", {}).setdefault(key, [])
+                    if got != want["logged"][key] and got not in also:
+                        also.append(got)
     return expected
+
+
+def mistake_outputs() -> dict:
+    """``{lab: {mutant: {"mistake": what it is, "outputs": {task id: outputs}}}}``: each
+    mutant's outputs on its lab's visible checks, as much of them as those checks read."""
+    with tempfile.TemporaryDirectory() as tmp:
+        ran = _run_edits(MUTANTS, Path(tmp), "visible")
+    out: dict = {}
+    for name, results in ran.items():
+        lab, what, _ = MUTANTS[name]
+        outputs = {tid: r["outputs"] for tid, r in results.items() if "outputs" in r}
+        # Only the checks whose every task the mutant got through can name it.
+        readable = [
+            c
+            for c in CHECKS
+            if c.lab == lab and c.visibility == V and all(t in outputs for t in c.tasks)
+        ]
+        out.setdefault(lab, {})[name] = {
+            "mistake": what.removeprefix("Mutant: "),
+            "outputs": what_checks_read(readable, outputs, must_pass=False),
+        }
+    return out
+
+
+def _run_edits(named: dict, tmp: Path, which: str) -> dict[str, dict]:
+    """Run each of ``named`` (mutants or readings) on its lab's update tasks or visible tasks."""
+    jobs = {}
+    for name, (lab, *_) in named.items():
+        if which == "update":
+            tids = [tid for tid, t in TASKS[lab].items() if t["kind"] == "update"]
+        else:
+            tids = sorted(
+                {t for c in CHECKS if c.lab == lab and c.visibility == V for t in c.tasks}
+            )
+        path = materialise(name, tmp / name) / f"{lab}.py"
+        jobs[name] = (lab, str(path), [TASKS[lab][tid] for tid in tids])
+    return run_all(jobs)
 
 
 BEGIN = "<!-- checks: generated by python -m grader.make_expected -->"
@@ -56,8 +130,11 @@ def notebook_answers() -> dict:
     """``{answer name: value}`` of the executed solution version of notebook 1."""
     ran = notebook.run_notebook(ROOT / "notebooks" / "solutions" / notebook.FILENAME)
     missing = [name for name in notebook.POINTS if ran["answers"].get(name) is None]
-    if ran["errors"] or missing:
-        raise RuntimeError(f"the solution notebook failed: {ran['errors']}, missing {missing}")
+    errors = [c["error"] for c in ran["cells"] if c["error"]]
+    if errors or ran["stopped"] or missing:
+        raise RuntimeError(
+            f"the solution notebook failed: {errors}, {ran['stopped']}, missing {missing}"
+        )
     return ran["answers"]
 
 
@@ -66,10 +143,11 @@ def main() -> int:
     torch.save(build_cases(), DATA / "cases.pt")
     expected = reference_outputs()
     (DATA / "expected.json").write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
+    MISTAKES.write_text(json.dumps(mistake_outputs(), sort_keys=True) + "\n")
     notebook.EXPECTED.write_text(json.dumps({"answers": notebook_answers()}, indent=1) + "\n")
     write_readme_table()
     print(
-        f"wrote {DATA / 'cases.pt'}, {DATA / 'expected.json'}, {notebook.EXPECTED} "
+        f"wrote {DATA / 'cases.pt'}, {DATA / 'expected.json'}, {MISTAKES}, {notebook.EXPECTED} "
         "and the table in grader/README.md"
     )
     return 0

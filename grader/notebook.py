@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import json
 import re
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from .checks import Check
-from .sandbox import log_tail, spawn, stop
+from .sandbox import log_tail, private_dir, spawn, stop
 
 LAB = "notebook1"
 FILENAME = "actor_critic_by_hand.ipynb"
@@ -61,8 +60,9 @@ NOTEBOOK_CHECKS = [
 
 
 def run_notebook(path: Path, limit_s: float = LIMIT_S) -> dict:
-    """``{"answers": {...}, "errors": [...]}`` from executing ``path``, whatever happens."""
-    with tempfile.TemporaryDirectory(prefix="grader_nb_") as tmp:
+    """``{"answers": {...}, "cells": [...], "stopped": ...}`` from executing ``path``
+    (notebook_worker.py says what each holds), whatever happens."""
+    with private_dir("grader_nb_") as tmp:
         names, result = Path(tmp) / "names.json", Path(tmp) / "result.json"
         names.write_text(json.dumps(list(POINTS)))
         proc = spawn("grader.notebook_worker", [path, names, result], Path(tmp) / "log.txt")
@@ -71,37 +71,30 @@ def run_notebook(path: Path, limit_s: float = LIMIT_S) -> dict:
             time.sleep(0.1)
         if proc.poll() is None:
             stop(proc)  # the worker and its kernel
-            return {
-                "answers": {},
-                "errors": [
-                    {
-                        "error": f"the notebook took longer than {limit_s:g} s to run and was "
-                        "stopped",
-                        "source": "",
-                    }
-                ],
-            }
+            why = f"the notebook took longer than {limit_s:g} s to run and was stopped"
+            return {"answers": {}, "cells": [], "stopped": why}
         if not result.is_file():
             tail = log_tail(Path(tmp) / "log.txt")
-            return {
-                "answers": {},
-                "errors": [{"error": f"the notebook could not be run: {tail}", "source": ""}],
-            }
+            return {"answers": {}, "cells": [], "stopped": f"the notebook could not be run: {tail}"}
         return json.loads(result.read_text())
 
 
-def judge(name: str, got, want, errors: list[dict]) -> tuple[bool, str]:
+def unanswered(name: str, ran: dict) -> str:
+    """Why ``name`` has no answer: its own cell's error, not reached, or still None."""
+    own = [c for c in ran["cells"] if re.search(rf"^\s*{name}\s*=", c["source"], re.MULTILINE)]
+    if own and own[0]["error"]:
+        return f"{name} is not answered: its cell raised {own[0]['error']}"
+    if (own and not own[0]["ran"]) or (not own and ran["stopped"]):
+        return f"{name} was not reached: {ran['stopped'] or 'its cell did not run'}"
+    if not own:
+        return f"{name} is not answered: no cell assigns it (keep the answer's name)"
+    return f"{name} is not answered yet: it is still None"
+
+
+def judge(name: str, got, want, ran: dict) -> tuple[bool, str]:
+    """Right or wrong, and why; a wrong answer's message does not give the right one."""
     if got is None:
-        # The error of the cell that assigns this answer, else the notebook's first.
-        mine = [e for e in errors if re.search(rf"\b{name}\s*=", e["source"])]
-        why = (
-            f" Its cell raised {mine[0]['error']}"
-            if mine
-            else f" The notebook raised {errors[0]['error']}"
-            if errors
-            else ""
-        )
-        return False, f"{name} is not answered (still None, or the notebook never got there).{why}"
+        return False, unanswered(name, ran)
     if isinstance(got, dict):
         return False, f"{name} is a {got['unreadable']}, not a number or a vector of numbers"
     got_a, want_a = np.asarray(got, float), np.asarray(want, float)
@@ -112,7 +105,10 @@ def judge(name: str, got, want, errors: list[dict]) -> tuple[bool, str]:
         )
     if np.allclose(got_a, want_a, atol=TOL, rtol=0):
         return True, f"{name} = {np.round(got_a, 6).tolist()}"
-    return False, f"{name} = {np.round(got_a, 6).tolist()}; expected {want} (within {TOL:g})"
+    return False, (
+        f"{name} = {np.round(got_a, 6).tolist()}: not within {TOL:g} of the answer "
+        "(the notebook's check cell says what the quantity is made of)"
+    )
 
 
 def grade_notebook(folder: Path) -> dict[str, tuple[bool, str]]:
@@ -123,6 +119,6 @@ def grade_notebook(folder: Path) -> dict[str, tuple[bool, str]]:
     expected = json.loads(EXPECTED.read_text())["answers"]
     ran = run_notebook(path)
     return {
-        f"{LAB}/{name}": judge(name, ran["answers"].get(name), expected[name], ran["errors"])
+        f"{LAB}/{name}": judge(name, ran["answers"].get(name), expected[name], ran)
         for name in POINTS
     }

@@ -5,12 +5,14 @@
 Runs every cell with nbclient in an ipykernel kernel of this interpreter (a cell
 that raises does not stop the rest), then one more cell that writes the value of
 each answer variable to RESULT_JSON: ``{"answers": {name: value or None},
-"errors": [{"error": the exception, "source": the code of its cell}, ...]}``. It judges nothing.
+"cells": [{"source": its code, "ran": bool, "error": the exception or None}, ...],
+"stopped": why the notebook stopped before its end, or None}``. It judges nothing.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 import tempfile
 from pathlib import Path
@@ -38,13 +40,13 @@ with open({path!r}, "w") as _f:
 
 
 def kernel_specs(folder: Path) -> KernelSpecManager:
-    """A KernelSpecManager whose "python3" is ipykernel in this very interpreter."""
+    """A KernelSpecManager whose "python3" is ipykernel in this interpreter (grader/kernel.py)."""
     (folder / "python3").mkdir(parents=True)
     spec = {
-        "argv": [sys.executable, "-m", "ipykernel_launcher", "-f", "{connection_file}"],
+        "argv": [sys.executable, "-m", "grader.kernel", "-f", "{connection_file}"],
         "display_name": "Python 3 (grader)",
         "language": "python",
-        "env": {"MPLBACKEND": "Agg"},
+        "env": {"MPLBACKEND": "Agg", "GRADER_KERNEL_PARENT": str(os.getpid())},
     }
     (folder / "python3" / "kernel.json").write_text(json.dumps(spec))
     return KernelSpecManager(kernel_dirs=[str(folder)])
@@ -71,17 +73,24 @@ def main(argv) -> int:
             crash = f"the notebook stopped running: {type(exc).__name__}: {exc}".splitlines()[0]
         else:
             crash = None
-    errors = [
-        {"error": f"{out.get('ename')}: {out.get('evalue')}", "source": cell.source}
+    cells = [
+        {
+            "source": cell.source,
+            "ran": cell.get("execution_count") is not None,
+            "error": next(
+                (
+                    f"{out.get('ename')}: {out.get('evalue')}"
+                    for out in cell.get("outputs", [])
+                    if out.get("output_type") == "error"
+                ),
+                None,
+            ),
+        }
         for cell in nb.cells[:-1]
         if cell.cell_type == "code"
-        for out in cell.get("outputs", [])
-        if out.get("output_type") == "error"
     ]
-    if crash:
-        errors.append({"error": crash, "source": ""})
     answers = json.loads(answers_file.read_text()) if answers_file.is_file() else {}
-    Path(result_file).write_text(json.dumps({"answers": answers, "errors": errors}))
+    Path(result_file).write_text(json.dumps({"answers": answers, "cells": cells, "stopped": crash}))
     return 0
 
 

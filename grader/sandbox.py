@@ -1,62 +1,98 @@
 """Running student code in worker processes, with a deadline for every task.
 
-A worker that crashes, exits, hangs or floods its output is killed; the task it
-was on fails with the reason, and a fresh worker carries on with the rest.
+A worker that crashes, exits, hangs, floods its output or runs out of memory
+is killed; the task it was on fails with the reason, and a fresh worker carries
+on with the rest. A function that hung is never called again: every later task
+that calls it fails at once with the reason, so a hang costs one deadline, not
+one per task. Several labs' workers run side by side (:func:`run_many`).
+
+The worker reports on its results file, one JSON line at a time:
+
+    {"ready": true}                       torch is imported: the start-up allowance ends
+    {"imported": true}                    the student's file is imported
+    {"task": id}                          it starts a task
+    {"enter": fn} / {"leave": fn}         a lab function (loss_pi_fn, ...) is called / returns
+    {"id": id, "outputs" or "error": ...} a task's raw outputs
+    {"import_error": message}             the student's file did not import
+
+Every process started here runs under :mod:`grader.limits`: it dies with the
+grader, however the grader ends, and its memory is capped.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import pwd
 import signal
 import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
+from . import limits
+
 ROOT = Path(__file__).resolve().parents[1]
-STARTUP_S = 60.0  # importing torch on a busy machine
+STARTUP_S = 120.0  # importing torch at half a CPU; it ends when the worker says it is ready
+TASK_S = 15.0  # one task: the reference takes well under a second on any of them
 MAX_OUTPUT_BYTES = 20_000_000
+MPI_ENV_PREFIXES = ("PMI_", "PMIX_", "OMPI_", "MPI_LOCAL", "HYDRA_", "HYDI_")
 
 
-def run_tasks(lab: str, path: str, tasks: list[dict], timeout_s: float = 30.0) -> dict:
-    """``{task id: {"outputs": ...} or {"error": ...}}`` for every task, whatever happens."""
-    results: dict[str, dict] = {}
-    remaining = list(tasks)
-    with tempfile.TemporaryDirectory(prefix="grader_") as tmp:
-        attempt = 0
-        while remaining:
-            attempt += 1
-            tasks_file = os.path.join(tmp, f"tasks{attempt}.json")
-            results_file = os.path.join(tmp, f"results{attempt}.jsonl")
-            log_file = os.path.join(tmp, f"output{attempt}.txt")
-            Path(tasks_file).write_text(json.dumps(remaining))
-            Path(results_file).touch()
-            got, stop_reason = _run_worker(
-                lab, path, tasks_file, results_file, log_file, len(remaining), timeout_s
-            )
-            if "import_error" in got:
-                for task in remaining:
-                    results[task["id"]] = {
-                        "error": f"your file failed to import: {got['import_error']}"
-                    }
-                break
-            results.update(got)
-            remaining = [t for t in remaining if t["id"] not in results]
-            if remaining:  # the worker stopped on remaining[0]
-                results[remaining.pop(0)["id"]] = {"error": stop_reason}
-    return results
+@dataclass
+class Sandbox:
+    """How student code is run: how many training runs at once, the memory cap of one
+    worker, and as whom. None sizes the first two from the CPUs and memory this
+    process has (:mod:`grader.limits`).
+
+    ``user`` is the name of an unprivileged account (the autograder's, when the
+    grader runs as root); None runs workers as the grader's own user.
+    """
+
+    workers: int | None = None
+    memory_mb: int | None = None
+    user: str | None = None
+    home: str | None = None  # a folder the user may write to, as its HOME
+
+    def pool(self) -> int:
+        return limits.pool_size(self.workers)
+
+    def cap(self, concurrent: int) -> int:
+        return self.memory_mb or limits.worker_memory_mb(concurrent)
 
 
-def spawn(module: str, args, log_file) -> subprocess.Popen:
+SANDBOX = Sandbox()  # set once by the command line (python -m grader --worker-memory-mb ...)
+
+
+def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
     """Start ``python -m module *args`` from the repo root, its output going to ``log_file``.
 
     It gets a session of its own, so that :func:`stop` reaches everything it
-    starts (a notebook kernel, say), and one thread, as training does.
+    starts (a notebook kernel, say), one thread, as training does, the
+    parent-death signal and a memory cap (its share when ``concurrent`` run at
+    once), and, where :data:`SANDBOX` names one, the unprivileged user.
     """
-    env = dict(os.environ, PYTHONPATH=str(ROOT), OMP_NUM_THREADS="1", MPLBACKEND="Agg")
+    memory_mb = SANDBOX.cap(concurrent)
+    env = dict(
+        os.environ,
+        PYTHONPATH=str(ROOT),
+        OMP_NUM_THREADS="1",
+        MPLBACKEND="Agg",
+        **{limits.MEMORY_ENV: str(memory_mb)},
+    )
     env.pop("SPINUP_LITE_IN_MPI", None)
+    # A grader that is itself an MPI process (the gradebook under mpi4py.futures) must not
+    # make its workers think they are ranks of its job.
+    for name in [n for n in env if n.startswith(MPI_ENV_PREFIXES)]:
+        del env[name]
+    user = {}
+    if SANDBOX.user:
+        account = pwd.getpwnam(SANDBOX.user)
+        user = dict(user=account.pw_uid, group=account.pw_gid, extra_groups=[])
+        home = SANDBOX.home or account.pw_dir
+        env.update(HOME=home, USER=SANDBOX.user, LOGNAME=SANDBOX.user, MPLCONFIGDIR=home)
     with open(log_file, "wb") as log:
         return subprocess.Popen(
             [sys.executable, "-m", module, *map(str, args)],
@@ -66,13 +102,27 @@ def spawn(module: str, args, log_file) -> subprocess.Popen:
             stdout=log,
             stderr=log,
             start_new_session=True,
+            preexec_fn=limits.child_setup(os.getpid(), memory_mb),  # noqa: PLW1509 - main thread
+            **user,
         )
+
+
+def private_dir(prefix: str) -> tempfile.TemporaryDirectory:
+    """A temporary folder that the workers (perhaps another user) can write to."""
+    tmp = tempfile.TemporaryDirectory(prefix=prefix)
+    if SANDBOX.user:
+        account = pwd.getpwnam(SANDBOX.user)
+        os.chown(tmp.name, account.pw_uid, account.pw_gid)
+    return tmp
 
 
 def stop(proc: subprocess.Popen) -> None:
     """Kill ``proc`` and everything it started, if it is still running; then reap it."""
     if proc.poll() is None:
-        os.killpg(proc.pid, signal.SIGKILL)
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:  # it ended between poll and kill
+            pass
     proc.wait()
 
 
@@ -81,42 +131,201 @@ def log_tail(log_file, n: int = 300) -> str:
     return Path(log_file).read_bytes()[-n:].decode(errors="replace").strip()
 
 
-def _run_worker(lab, path, tasks_file, results_file, log_file, n_tasks, timeout_s):
-    proc = spawn("grader.worker", [lab, path, tasks_file, results_file], log_file)
-    got, seen = {}, 0
-    deadline = time.monotonic() + STARTUP_S + timeout_s
-    reason = None
-    while True:
-        # Read once: the worker may be halfway through a line; only lines that end
-        # in a newline are complete.
-        complete = Path(results_file).read_text().split("\n")[:-1]
-        for line in complete[seen:]:
-            record = json.loads(line)
-            if "import_error" in record:
-                got["import_error"] = record["import_error"]
-            else:
-                got[record["id"]] = {k: v for k, v in record.items() if k != "id"}
-            deadline = time.monotonic() + timeout_s
-        seen = len(complete)
-        if "import_error" in got or seen >= n_tasks:
-            break
-        if proc.poll() is not None:
-            reason = _exit_reason(proc.returncode, log_file)
-            break
-        if time.monotonic() > deadline:
-            reason = f"took longer than {timeout_s:g} s (an infinite loop?) and was stopped"
-            break
-        if os.path.getsize(log_file) > MAX_OUTPUT_BYTES:
-            reason = f"printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB and was stopped"
-            break
-        time.sleep(0.02)
-    stop(proc)
-    return got, reason
+def run_tasks(lab: str, path: str, tasks: list[dict], timeout_s: float = TASK_S) -> dict:
+    """``{task id: {"outputs": ...} or {"error": ...}}`` for every task, whatever happens."""
+    return run_many([(lab, path, tasks)], timeout_s)[0]
 
 
-def _exit_reason(code: int, log_file: str) -> str:
-    tail = log_tail(log_file)
-    detail = f"; its last output: {tail}" if tail else ""
-    if code is not None and code < 0:
-        return f"your code crashed the process (signal {-code}){detail}"
-    return f"your code ended the process (exit code {code}, e.g. os._exit){detail}"
+def run_many(jobs: list[tuple[str, str, list[dict]]], timeout_s: float = TASK_S) -> list[dict]:
+    """:func:`run_tasks` for several ``(lab, path, tasks)`` at once, one worker each at a time.
+
+    The workers are polled from this (the main) thread, as the parent-death
+    signal needs.
+    """
+    with private_dir("grader_") as tmp:
+        runs = [
+            _LabRun(lab, path, tasks, timeout_s, Path(tmp) / str(i), len(jobs))
+            for i, (lab, path, tasks) in enumerate(jobs)
+        ]
+        try:
+            while not all(run.done for run in runs):
+                for run in runs:
+                    run.poll()
+                time.sleep(0.02)
+        finally:  # Ctrl-C, or any error here: no worker outlives this call
+            for run in runs:
+                run.stop()
+    return [run.results for run in runs]
+
+
+def how_to_call(lab: str) -> dict:
+    """What the worker needs to know of ``lab`` beyond its tasks (it imports no grading module)."""
+    from spinup_lite.algos import get_lab
+
+    from .labs import grading
+
+    return dict(
+        functions=list(get_lab(lab).functions),
+        loss_pi_args=list(grading(lab).LOSS_PI_ARGS),
+        info_keys=list(grading(lab).INFO_KEYS),
+    )
+
+
+class _LabRun:
+    """One lab's tasks, in as many workers as it takes."""
+
+    def __init__(self, lab, path, tasks, timeout_s, folder: Path, concurrent: int):
+        self.lab, self.path, self.timeout_s = lab, path, timeout_s
+        self.folder, self.concurrent = folder, concurrent
+        self.folder.mkdir()
+        if SANDBOX.user:
+            account = pwd.getpwnam(SANDBOX.user)
+            os.chown(self.folder, account.pw_uid, account.pw_gid)
+        self.remaining = list(tasks)
+        self.call = how_to_call(lab)
+        self.results: dict[str, dict] = {}
+        self.hung: dict[str, str] = {}  # function -> why it is not called again
+        self.attempt = 0
+        self.proc = None
+        self.done = not tasks
+        if tasks:
+            self._start()
+
+    def _start(self) -> None:
+        self.attempt += 1
+        base = self.folder / str(self.attempt)
+        self.tasks_file = base.with_suffix(".tasks.json")
+        self.results_file = base.with_suffix(".results.jsonl")
+        self.log_file = base.with_suffix(".log")
+        self.tasks_file.write_text(
+            json.dumps({"tasks": self.remaining, "hung": self.hung, "call": self.call})
+        )
+        self.results_file.touch()
+        if SANDBOX.user:
+            account = pwd.getpwnam(SANDBOX.user)
+            os.chown(self.results_file, account.pw_uid, account.pw_gid)
+        self.proc = spawn(
+            "grader.worker",
+            [self.lab, self.path, self.tasks_file, self.results_file],
+            self.log_file,
+            self.concurrent,
+        )
+        self.reader = open(self.results_file, "rb")  # noqa: SIM115 - read as the worker writes
+        self.partial = b""
+        self.ready = self.imported = False
+        self.current: str | None = None  # the task the worker is on
+        self.stack: list[str] = []  # the lab functions it is inside, innermost last
+        self.deadline = time.monotonic() + STARTUP_S
+
+    def stop(self) -> None:
+        if self.proc is not None:
+            stop(self.proc)
+            self.reader.close()
+            self.proc = None
+
+    def poll(self) -> None:
+        if self.done:
+            return
+        for record in self._new_records():
+            if self._take(record):
+                return
+        if self.proc.poll() is not None:
+            self._records_then_fail(self._exit_reason())
+        elif time.monotonic() > self.deadline:
+            self._fail(self._hang_reason())
+        elif os.path.getsize(self.log_file) > MAX_OUTPUT_BYTES:
+            self._fail(f"printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB and was stopped")
+        elif os.path.getsize(self.results_file) > MAX_OUTPUT_BYTES:
+            self._fail("wrote more than 20 MB to the grader's results file and was stopped")
+
+    def _new_records(self) -> list[dict]:
+        chunk = self.partial + self.reader.read()
+        *lines, self.partial = chunk.split(b"\n")  # the last piece may be half a line
+        records = []
+        for line in lines:
+            try:
+                records.append(json.loads(line))
+            except ValueError:
+                continue  # not the worker's: student code wrote to the file
+        return records
+
+    def _take(self, record: dict) -> bool:
+        """Take one record; True when this run is over."""
+        if not isinstance(record, dict):
+            return False
+        if record.get("ready"):
+            self.ready = True
+            self.deadline = time.monotonic() + self.timeout_s  # for the student's import
+        elif record.get("imported"):
+            self.imported = True
+            self.deadline = time.monotonic() + self.timeout_s  # for the first task
+        elif "import_error" in record:
+            for task in self.remaining:
+                self.results[task["id"]] = {
+                    "error": f"your file failed to import: {record['import_error']}"
+                }
+            return self._finish()
+        elif "task" in record:
+            self.current, self.stack = record["task"], []
+        elif "enter" in record:
+            self.stack.append(record["enter"])
+        elif "leave" in record:
+            if record["leave"] in self.stack:
+                self.stack.remove(record["leave"])
+        elif record.get("id") in {t["id"] for t in self.remaining}:
+            self.results[record["id"]] = {k: v for k, v in record.items() if k != "id"}
+            self.remaining = [t for t in self.remaining if t["id"] != record["id"]]
+            self.deadline = time.monotonic() + self.timeout_s
+            self.current = None
+            if not self.remaining:
+                return self._finish()
+        return False
+
+    def _hang_reason(self) -> str:
+        if not self.ready:
+            return f"the grader's worker did not start within {STARTUP_S:g} s"
+        if not self.imported:
+            return f"your file took longer than {self.timeout_s:g} s to import and was stopped"
+        where = self.stack[-1] if self.stack else "your code"
+        if self.stack:
+            self.hung[where] = (
+                f"not run: {where} took longer than {self.timeout_s:g} s on task "
+                f"{self.current} and was stopped, so it is not called again"
+            )
+        return f"{where} took longer than {self.timeout_s:g} s (an infinite loop?) and was stopped"
+
+    def _records_then_fail(self, reason: str) -> None:
+        # The worker may have written its last records just before it ended.
+        for record in self._new_records():
+            if self._take(record):
+                return
+        self._fail(reason)
+
+    def _fail(self, reason: str) -> None:
+        """The worker stopped on a task: that task fails, and a fresh worker runs the rest."""
+        self.stop()
+        if not self.imported:
+            for task in self.remaining:  # it never got to the tasks: none of them can run
+                self.results[task["id"]] = {"error": reason}
+            self._finish()
+            return
+        failed = self.current or self.remaining[0]["id"]
+        self.results[failed] = {"error": reason}
+        self.remaining = [t for t in self.remaining if t["id"] != failed]
+        if self.remaining:
+            self._start()
+        else:
+            self._finish()
+
+    def _finish(self) -> bool:
+        self.stop()
+        self.done = True
+        return True
+
+    def _exit_reason(self) -> str:
+        tail = log_tail(self.log_file)
+        detail = f"; its last output: {tail}" if tail else ""
+        code = self.proc.returncode
+        if code is not None and code < 0:
+            return f"your code crashed the process (signal {-code}){detail}"
+        return f"your code ended the process (exit code {code}, e.g. os._exit){detail}"

@@ -2,15 +2,21 @@
 
     python -m grader.worker LAB STUDENT_FILE TASKS_JSON RESULTS_JSONL
 
-For each task it writes one JSON line with the student's raw outputs (loss
-values, gradients, parameters after the update, what was logged) or the error
-raised. It judges nothing: the grader's own process compares the outputs with
-the expected values, so nothing the student file does here (a crash, an exit, a
-monkey-patched torch) can change a verdict or stop the other checks.
+TASKS_JSON holds ``tasks``, ``call`` (the lab's functions, how loss_pi_fn is
+called and what its pi_info holds) and ``hung`` (functions that hung in an
+earlier worker: calling one fails the task at once). For each task it writes
+JSON lines (the protocol is in ``grader/sandbox.py``) ending with the
+student's raw outputs (loss values, gradients, parameters after the update,
+what was logged) or the error raised. It judges nothing: the grader's own
+process compares the outputs with the expected values, so nothing the student
+file does here (a crash, an exit, a monkey-patched torch) can change a verdict
+or stop the other checks. It imports no grading module and reads no expected
+value, so that student code, which runs here, can read neither.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib.util
 import json
 import math
@@ -20,8 +26,8 @@ import traceback
 
 import torch
 
-from grader import labs
 from grader.cases import build_ac
+from grader.limits import MEMORY_ENV
 from spinup_lite.algos import get_lab
 from spinup_lite.algos.lab import UpdateContext, old_policy
 from spinup_lite.logger import EpochLogger
@@ -33,6 +39,10 @@ _grad, _Tensor = torch.autograd.grad, torch.Tensor
 
 class BadOutputError(Exception):
     """The student's function returned something of the wrong kind."""
+
+
+class HungBefore(BaseException):  # noqa: N818 - not an Exception: `except Exception` must miss it
+    """A call of a function that hung in an earlier worker: the task fails at once."""
 
 
 def flat(tensors):
@@ -83,9 +93,8 @@ def info_floats(info, name: str, keys) -> dict:
         raise BadOutputError(f"{name}'s pi_info values must be numbers: {exc}") from exc
 
 
-def run_task(lab: str, module, task: dict, cases: dict) -> dict:
-    """The student's raw outputs on one task, called as the lab's grading module says."""
-    grading = labs.grading(lab)
+def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
+    """The student's raw outputs on one task, called as ``call`` (the lab's grading module) says."""
     case = cases[task["case"]]
     ac = build_ac(case)
     data = {k: v.clone() for k, v in case["data"].items()}
@@ -95,11 +104,11 @@ def run_task(lab: str, module, task: dict, cases: dict) -> dict:
     outputs = {}
     if task["kind"] == "loss_pi":
         given = {"data": data, "ac": ac, "pi_old": pi_old, **task}
-        result = module.loss_pi_fn(*(given[name] for name in grading.LOSS_PI_ARGS))
+        result = module.loss_pi_fn(*(given[name] for name in call["loss_pi_args"]))
         if not (isinstance(result, tuple) and len(result) == 2):
             raise BadOutputError("loss_pi_fn must return (loss_pi, pi_info)")
         outputs["loss"] = describe_loss(result[0], "loss_pi_fn", ac, "pi")
-        outputs["info"] = info_floats(result[1], "loss_pi_fn", grading.INFO_KEYS)
+        outputs["info"] = info_floats(result[1], "loss_pi_fn", call["info_keys"])
     elif task["kind"] == "loss_v":
         outputs["loss"] = describe_loss(module.loss_v_fn(data, ac), "loss_v_fn", ac, "v")
     elif task["kind"] == "update":
@@ -123,6 +132,14 @@ def student_error(exc: BaseException, path: str) -> str:
     """The error in the student's words: the exception and the student's own lines."""
     if isinstance(exc, NotImplementedError):
         return f"not written yet (NotImplementedError: {exc})"
+    if isinstance(exc, HungBefore):
+        return str(exc)
+    if isinstance(exc, MemoryError) or "can't allocate memory" in str(exc):
+        cap = os.environ.get(MEMORY_ENV, "?")
+        return (
+            f"your code ran out of memory: the grader lets it use {cap} MB, and it asked for "
+            f"more ({type(exc).__name__}: {str(exc)[:200]})"
+        )
     if isinstance(exc, SystemExit):
         return f"your code called sys.exit({exc.code}); it must return instead"
     frames = [
@@ -142,29 +159,56 @@ def import_student(lab: str, path: str):
     return module
 
 
+def watch(module, functions, hung: dict, emit) -> None:
+    """Wrap the lab's functions in ``module``: say when each is entered and left, refuse hung ones.
+
+    The student's own calls (update_rule calling loss_pi_fn) go through the
+    module's globals, so they are wrapped too.
+    """
+    for name in functions:
+        original = getattr(module, name, None)
+        if not callable(original):
+            continue
+
+        def wrapper(*args, _name=name, _original=original, **kwargs):
+            if _name in hung:
+                raise HungBefore(hung[_name])
+            emit({"enter": _name})
+            try:
+                return _original(*args, **kwargs)
+            finally:
+                emit({"leave": _name})
+
+        setattr(module, name, functools.wraps(original)(wrapper))
+
+
 def main(argv) -> int:
     lab, path, tasks_file, results_file = argv
     torch.set_num_threads(1)
     with open(tasks_file) as f:
-        tasks = json.load(f)
+        job = json.load(f)
     cases = torch.load(
         os.path.join(os.path.dirname(__file__), "data", "cases.pt"), weights_only=True
     )
-    out = open(results_file, "a")  # noqa: SIM115 - one line per task, flushed as we go
+    out = open(results_file, "a")  # noqa: SIM115 - one line per record, flushed as we go
 
     def emit(line):
         out.write(_dumps(line) + "\n")
         out.flush()
 
+    emit({"ready": True})
     try:
         module = import_student(lab, path)
     except BaseException as exc:  # noqa: BLE001 - anything at import fails every task
         emit({"import_error": student_error(exc, path)})
         return 0
-    for task in tasks:
+    emit({"imported": True})
+    watch(module, job["call"]["functions"], job["hung"], emit)
+    for task in job["tasks"]:
         torch.manual_seed(0)
+        emit({"task": task["id"]})
         try:
-            emit({"id": task["id"], "outputs": run_task(lab, module, task, cases)})
+            emit({"id": task["id"], "outputs": run_task(lab, module, task, cases, job["call"])})
         except BadOutputError as exc:
             emit({"id": task["id"], "error": str(exc)})
         except BaseException as exc:  # noqa: BLE001 - student code may raise anything

@@ -33,13 +33,19 @@ for Discrete actions KL = Σ_a π_k(a|s) (log π_k(a|s) − log π_θ(a|s)), and
 a diagonal Gaussian it has a closed form in the means and standard deviations.
 ``torch.distributions.kl_divergence(pi_old, pi)`` computes both.
 
-What is logged each epoch (the columns of the table):
-    LossPi       −L^KLPEN before the update
-    LossV        the value loss before the update
-    DeltaLossPi  −L^KLPEN after the last policy step minus before (same β)
-    DeltaLossV   the value loss after the last value step minus before
-    KL           d: the mean exact KL[π_k ‖ π_θ] after the last policy step
-    Entropy      mean entropy of the policy before the update
+What is logged each epoch (the columns of the table). "Before" means from the
+loss_pi_fn / loss_v_fn call before any step; where a second reading is just as
+reasonable, the grader accepts it too, and the reference logs the first:
+    LossPi       −L^KLPEN before any policy step
+    LossV        the value loss before any value step
+    DeltaLossPi  −L^KLPEN recomputed after the last policy step, minus LossPi (same β);
+                 also accepted: the loss at the last policy step, before it
+    DeltaLossV   the value loss at the last value step (before it) minus LossV; also
+                 accepted: recomputed after the loop
+    KL           d: the mean exact KL[π_k ‖ π_θ] after the last policy step (the d that
+                 sets the next β)
+    Entropy      mean entropy of the policy before any step; also accepted: after the
+                 last policy step
     Beta         the β this update's penalty used (the one it returns is the next epoch's)
 
 The batch ``data`` is a dict of float32 tensors (N steps in this process):

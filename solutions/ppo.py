@@ -24,18 +24,27 @@ Why exp(logp − logp_old)? The buffer stores log-probabilities, and
 π_θ/π_k = exp(ln π_θ − ln π_k). Subtracting logs and exponentiating once is
 more stable than dividing two tiny probabilities.
 
-What is logged each epoch (the columns of the table):
-    LossPi       the policy loss −L before this update
-    LossV        the value loss before this update
-    DeltaLossPi  LossPi after the last policy step minus before (negative: L went up)
-    DeltaLossV   the same for the value loss
+What is logged each epoch (the columns of the table). "Before" means from the
+loss_pi_fn / loss_v_fn call before any step; "at the last step" means from the
+last call inside the loop (the one whose KL was checked, before its step).
+Where a second reading is just as reasonable, the grader accepts it too:
+    LossPi       the policy loss −L before any policy step
+    LossV        the value loss before any value step
+    DeltaLossPi  the policy loss at the last policy step minus LossPi (negative: L went up);
+                 also accepted: the loss recomputed after the loop
+    DeltaLossV   the value loss at the last value step minus LossV; also accepted: the
+                 loss recomputed after the loop
     KL           approximate KL(π_k ‖ π_θ) = mean(logp_old − logp), at the last policy step
-    Entropy      mean entropy of π_θ: how random the policy still is
-    ClipFrac     fraction of steps whose ratio lies outside [1 − ε, 1 + ε]
+                 (the value the early stop looked at); also accepted: recomputed after the loop
+    Entropy      mean entropy of the policy before any step (π_k); also accepted: at the
+                 last policy step, or recomputed after the loop
+    ClipFrac     the fraction of the batch whose ratio lies outside [1 − ε, 1 + ε], at the
+                 last policy step; also accepted: recomputed after the loop
     StopIter     the number of policy steps taken: train_pi_iters, or fewer when the KL
                  stopped the loop early (Spinning Up logs its loop index instead, which is
                  the same after an early stop and train_pi_iters − 1 without one; the
                  grader accepts both)
+The reference logs the first reading of each: it is what Spinning Up's ppo.py logs.
 
 The batch ``data`` is a dict of float32 tensors (N steps in this process):
     data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)

@@ -16,16 +16,22 @@ where A_t comes from the learned baseline V (GAE-λ, already computed and
 normalised by the buffer). VPG takes one gradient step per batch: the data
 was collected by the current policy, and after one step it no longer is.
 
-What is logged each epoch (the columns of the table):
+What is logged each epoch (the columns of the table). "Before" means from the
+loss_pi_fn / loss_v_fn call before the step; the grader accepts both of the
+conventions below, and the reference uses the first:
     LossPi       the policy loss before the step
     LossV        the value loss before the value steps
-    DeltaLossPi  the policy loss after the step minus before (negative: J went up)
-    DeltaLossV   the same for the value loss
-    KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), after the step
+    DeltaLossPi  the policy loss recomputed after the step, minus LossPi (negative: J went up)
+    DeltaLossV   the value loss at the last value step (the last loss_v_fn call in the
+                 loop, before its step) minus LossV; also accepted: recomputed after the loop
+    KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), recomputed after
+                 the step
     Entropy      mean entropy of the policy before the step
 
-(Spinning Up measures DeltaLossPi and KL before the step, so it always shows
-0 there; here they are measured after it, so they say how far the step went.)
+Spinning Up's vpg.py (and the lab sheet's transcript) takes DeltaLossPi and KL
+from the loss computed before the step instead, so it always shows 0 there
+(DeltaLossPi 0, KL −1e-09): that convention is accepted too. The reference
+measures them after the step, so that they say how far the step went.
 
 The batch ``data`` is a dict of float32 tensors (N steps in this process):
     data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)

@@ -2,6 +2,8 @@
 
 import json
 import os
+import subprocess
+import sys
 import zipfile
 
 import pytest
@@ -19,10 +21,11 @@ from grader.grade import (
     summary,
 )
 from grader.implementations import materialise
-from grader.labs import ALTERNATIVES, CHECKS, MUST_CATCH, MUTANTS, TASKS
+from grader.labs import CHECKS, TASKS
 from grader.sandbox import run_tasks
+from grader.selftest import ALTERNATIVES, MUST_CATCH, MUTANTS
 
-from .helpers import ROOT, run_script
+from .helpers import ROOT, run_script, script_env
 
 
 def test_every_mutant_has_the_checks_that_must_catch_it():
@@ -86,6 +89,7 @@ def test_the_expected_values_come_from_the_reference():
 
     committed = json.loads((ROOT / "grader" / "data" / "expected.json").read_text())
     fresh = json.loads(json.dumps(reference_outputs()))
+    assert fresh.keys() == committed.keys()
     for lab in committed:
         for tid, outputs in committed[lab].items():
             got = fresh[lab][tid]
@@ -93,6 +97,54 @@ def test_the_expected_values_come_from_the_reference():
                 assert got["loss"]["value"] == pytest.approx(outputs["loss"]["value"], rel=1e-5)
             if "logged" in outputs:
                 assert got["logged"].keys() == outputs["logged"].keys()
+                # The other readings' values: the same keys, the same numbers.
+                also, want = got.get("logged_also", {}), outputs.get("logged_also", {})
+                assert also.keys() == want.keys()
+                for key in want:
+                    assert len(also[key]) == len(want[key])
+                    for a, w in zip(also[key], want[key]):
+                        assert a == pytest.approx(w, rel=1e-4, abs=1e-7)
+
+
+def test_the_mistakes_feedback_comes_from_the_mutants():
+    from grader.make_expected import MISTAKES, mistake_outputs
+
+    committed = json.loads(MISTAKES.read_text())
+    fresh = json.loads(json.dumps(mistake_outputs()))
+    assert {lab: set(m) for lab, m in fresh.items()} == {
+        lab: set(m) for lab, m in committed.items()
+    }
+    for lab, mutants in committed.items():
+        for name, mutant in mutants.items():
+            assert fresh[lab][name]["mistake"] == mutant["mistake"]
+            assert fresh[lab][name]["outputs"].keys() == mutant["outputs"].keys()
+            for tid, outputs in mutant["outputs"].items():
+                if "loss" in outputs and isinstance(outputs["loss"]["value"], float):
+                    got = fresh[lab][name]["outputs"][tid]["loss"]["value"]
+                    assert got == pytest.approx(outputs["loss"]["value"], rel=1e-5)
+
+
+@pytest.mark.parametrize("name", ["ppo_no_zero_grad", "vpg_no_zero_grad", "ppo_ratio_of_logs"])
+def test_visible_feedback_names_the_classic_mistakes(name, tmp_path):
+    lab, what, _ = MUTANTS[name]
+    graded = grade(materialise(name, tmp_path), labs=[lab], only="numbers")
+    failed = [g for g in graded if not g.result.passed]
+    visible = [g for g in failed if g.check.visibility == "visible"]
+    assert visible, name
+    mistake = what.removeprefix("Mutant: ")
+    for g in visible:
+        assert f"exactly what code with this mistake gives: {mistake}" in public_message(g)
+    for g in failed:
+        if g.check.visibility == "hidden":
+            assert "mistake" not in public_message(g)
+
+
+def test_either_vpg_logging_convention_scores_full_marks(tmp_path):
+    graded = grade(materialise("vpg_spinning_up_logging", tmp_path), labs=["vpg"], only="numbers")
+    assert all(g.result.passed for g in graded), [g.result.message for g in graded]
+    logged = json.loads((ROOT / "grader" / "data" / "expected.json").read_text())["vpg"]
+    # Spinning Up's DeltaLossPi is 0: measured on the same loss, before the step.
+    assert logged["update:discrete"]["logged_also"]["DeltaLossPi"] == [[0.0]]
 
 
 def test_the_committed_cases_are_the_built_ones():
@@ -283,7 +335,7 @@ def test_gradebook_for_a_folder_of_submissions(tmp_path):
         check=0,
     )
     rows = (tmp_path / "graded" / "gradebook.csv").read_text().splitlines()
-    assert rows == ["student,ppo,vpg,total", "alice,70,70,140", "bob,0,0,0"]
+    assert rows == ["student,ppo,vpg,total,note", "alice,70,70,140,", "bob,0,0,0,"]
     assert (tmp_path / "graded" / "bob" / "results.json").is_file()
 
 
@@ -296,7 +348,8 @@ def test_cli_default_labs_repeatable_lab_and_output_under_data(tmp_path):
     )  # fmt: skip
     report = json.loads((tmp_path / "data" / "grader" / "results.json").read_text())
     assert {t["name"].split("/")[0] for t in report["tests"]} == set(DEFAULT_LABS)
-    assert result.stderr.startswith(f"{DEFAULT_LABS[0]}: ") and "numbers checks" in result.stderr
+    assert result.stderr.startswith(f"{', '.join(DEFAULT_LABS)}: ")
+    assert "numbers checks" in result.stderr
     assert (tmp_path / "data" / "grader" / "results.json").is_file()
     assert (tmp_path / "data" / "grader" / "results_summary.json").is_file()
     result = run_script(
@@ -306,3 +359,38 @@ def test_cli_default_labs_repeatable_lab_and_output_under_data(tmp_path):
     report = json.loads((tmp_path / "one.json").read_text())
     assert {t["name"].split("/")[0] for t in report["tests"]} == {"vpg"}
     assert "total: 70 / 70" in result.stdout
+
+
+@pytest.mark.mpi
+def test_gradebook_over_mpi_matches_serial_resumes_and_survives_a_broken_zip(tmp_path):
+    from spinup_lite.mpi import find_mpiexec
+
+    subs = tmp_path / "subs"
+    (subs / "alice").mkdir(parents=True)
+    (subs / "alice" / "vpg.py").write_text((ROOT / "solutions" / "vpg.py").read_text())
+    with zipfile.ZipFile(subs / "bob.zip", "w") as z:
+        z.write(ROOT / "labs" / "vpg.py", "vpg.py")
+    (subs / "carol.zip").write_bytes(b"not a zip file")
+    book = ["-m", "grader.gradebook", subs, "--only", "numbers", "--lab", "vpg"]
+    run_script(*book, "--out", tmp_path / "serial", cwd=ROOT, check=0)
+    mpi = [find_mpiexec(), "-n", "3", sys.executable, "-m", "mpi4py.futures", *book]
+    out = tmp_path / "mpi"
+    result = subprocess.run(
+        [*map(str, mpi), "--out", str(out)],
+        cwd=ROOT,
+        env=script_env(),
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert result.returncode == 0, result.stderr
+    assert "graded 3/3 (1 failed)" in result.stderr
+    serial = (tmp_path / "serial" / "gradebook.csv").read_text()
+    assert (out / "gradebook.csv").read_text() == serial  # the same results, either way
+    rows = serial.splitlines()
+    assert rows[1:3] == ["alice,70,70,", "bob,0,0,"]
+    assert rows[3].startswith("carol,,,") and "BadZipFile" in rows[3]
+    # Run again: the graded ones are skipped, the broken one is tried again.
+    again = run_script(*book, "--out", out, cwd=ROOT, check=0)
+    assert "2 already graded, 1 to grade" in again.stderr
+    assert (out / "gradebook.csv").read_text() == serial

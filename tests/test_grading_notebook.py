@@ -1,8 +1,10 @@
 """Grading notebook 1: answers are read by name, each scored on its own, and nothing stops it."""
 
 import json
+import re
 
 import nbformat
+import numpy as np
 import pytest
 
 from grader import notebook
@@ -41,10 +43,46 @@ def test_a_wrong_answer_and_a_crashing_cell_cost_only_their_own_points(tmp_path)
     )
     graded = {g.check.name: g for g in grade(folder, labs=[notebook.LAB])}
     wrong = graded["notebook1/q_s0_a0"].result
-    assert not wrong.passed and "expected 0.8" in wrong.message
+    assert not wrong.passed and "not within 0.001 of the answer" in wrong.message
+    assert "0.8" not in wrong.message  # the feedback does not give the answer away
     crashed = graded["notebook1/q_s1_a1"].result
-    assert not crashed.passed and "ZeroDivisionError" in crashed.message
+    assert not crashed.passed and "its cell raised ZeroDivisionError" in crashed.message
     assert graded["notebook1/grad_w0"].result.passed  # it does not depend on either
+    # delta needs q_s1_a1, which is not there: its own cell's error, not the first one's.
+    assert "its cell raised NameError" in graded["notebook1/delta"].result.message
+
+
+def test_each_unanswered_item_says_why_in_its_own_words(tmp_path):
+    folder = edited(tmp_path, {"w0_new = w0 + alpha * delta * grad_w0": "w0_new = None"})
+    graded = {g.check.name: g.result for g in grade(folder, labs=[notebook.LAB])}
+    assert graded["notebook1/w0_new"].message == "w0_new is not answered yet: it is still None"
+    assert all(r.passed for name, r in graded.items() if name != "notebook1/w0_new")
+    stopped = notebook.judge("delta", None, -0.8, {"cells": [], "stopped": "it took too long"})
+    assert stopped == (False, "delta was not reached: it took too long")
+
+
+def test_the_student_notebook_holds_no_answer_but_its_checks_know_them():
+    from spinup_lite.answers import matches
+
+    student = nbformat.read(ROOT / "notebooks" / notebook.FILENAME, as_version=4)
+    text = "\n".join(cell.source for cell in student.cells)
+    given = {0.0, 1.0, 0.8, 0.4, 0.5, 0.1, 0.9}  # the problem's own numbers
+    answers = json.loads(notebook.EXPECTED.read_text())["answers"]
+    for name, value in answers.items():
+        for x in np.atleast_1d(value):
+            if round(abs(x), 4) in given:
+                continue
+            for decimals in (2, 3, 4):
+                for form in (f"{x:.{decimals}f}", f"{x:.{decimals}f}".replace("-", "−")):
+                    assert form.rstrip("0") not in text, (name, form)
+    # Each check holds a digest that the answer matches and a wrong value does not.
+    digests = dict(re.findall(r'matches\("(\w+)", \w+, "([0-9a-f]{16})"\)', text))
+    assert set(digests) == set(answers)
+    for name, value in answers.items():
+        assert matches(name, value, digests[name])
+        assert matches(name, np.asarray(value) + 0.0009, digests[name])  # within TOL
+        assert not matches(name, np.asarray(value) + 0.01, digests[name])
+        assert not matches(name, -np.asarray(value) - 0.5, digests[name])
 
 
 def test_the_expected_answers_come_from_the_solution_notebook():
@@ -65,7 +103,7 @@ def test_the_answer_names_are_the_notebook_source_s():
 def test_a_hanging_notebook_is_stopped(tmp_path):
     folder = edited(tmp_path, {"q_s0_a0 = w0 @ x_s0": "while True:\n    pass"})
     ran = notebook.run_notebook(folder / notebook.FILENAME, limit_s=15)
-    assert "took longer than 15 s" in ran["errors"][0]["error"]
+    assert "took longer than 15 s" in ran["stopped"]
 
 
 def test_cli_grades_the_notebook_from_notebooks_by_default(tmp_path):

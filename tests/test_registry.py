@@ -7,6 +7,7 @@ import pytest
 from grader import curves
 from grader.checks import NUMBERS_POINTS
 from grader.labs import grading
+from grader.selftest import selftest
 from spinup_lite.algos import LABS, UnknownLabError, get_lab
 from spinup_lite.impl import ImplError, load_impl, unfinished
 
@@ -25,10 +26,12 @@ def test_a_registered_lab_has_every_part(name):
     assert sum(c.points for c in module.CHECKS) == NUMBERS_POINTS
     assert {c.lab for c in module.CHECKS} == {name}
     assert all(t in module.TASKS for c in module.CHECKS for t in c.tasks)
-    assert module.MUTANTS and module.ALTERNATIVES and module.LOSS_PI_ARGS and module.INFO_KEYS
-    assert set(module.MUST_CATCH) == set(module.MUTANTS)
+    assert module.LOSS_PI_ARGS and module.INFO_KEYS
+    tests = selftest(name)
+    assert tests.MUTANTS and tests.ALTERNATIVES and isinstance(tests.READINGS, dict)
+    assert set(tests.MUST_CATCH) == set(tests.MUTANTS)
     names = {c.name for c in module.CHECKS}
-    assert all(checks <= names for checks in module.MUST_CATCH.values())
+    assert all(checks <= names for checks in tests.MUST_CATCH.values())
     # Its curve settings on every env, the reference band and runs made with them, and
     # the calibration of its curve checks.
     assert set(lab.curves) == set(curves.ENVS)

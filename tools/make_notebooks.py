@@ -21,10 +21,15 @@ solution). A line
     # %% [markdown solution] starts a Markdown cell only the solution version has
 
 and whatever comes before the first cell (the source's docstring, which lists the
-answer variables) goes into neither notebook. A solution region is the code
-between ``### BEGIN SOLUTION`` and ``### END SOLUTION`` (the markers of
-tools/make_labs.py) inside a code cell; its last statement must assign one
-name, the answer variable that the checks and a grader read.
+answer variables) goes into neither notebook. In the student version, a check
+against a literal answer, ``close(name, 0.8)``, becomes
+``matches("name", name, "<digest>")`` (spinup_lite/answers.py): it still says
+right or wrong at once, but the notebook holds no answer in plain text.
+
+A solution region is the code between ``### BEGIN SOLUTION`` and
+``### END SOLUTION`` (the markers of tools/make_labs.py) inside a code cell;
+its last statement must assign one name, the answer variable that the checks
+and a grader read.
 
     python tools/make_notebooks.py          # rewrite the notebooks
     python tools/make_notebooks.py --check  # exit 1 if any is out of date (a test runs this)
@@ -45,6 +50,7 @@ import nbformat
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script: tools/ is on the path, the root is not
     sys.path.insert(0, str(ROOT))
+from spinup_lite.answers import digest  # noqa: E402
 from tools.solution_markers import split_regions  # noqa: E402  (the labs' solution markers)
 
 CELL = re.compile(r"^# %%(?: \[(?P<kind>[a-z ]+)\])?\s*$")
@@ -111,12 +117,30 @@ def answer_name(region: str, where: str) -> str:
     return targets[0].id
 
 
+# A check against a literal answer, ``close(name, 0.8)`` or ``close(name, [0.72, 1.0])``:
+# the student version checks a digest of it instead (spinup_lite/answers.py).
+CHECK = re.compile(r"\bclose\((?P<name>\w+), (?P<value>-?[\d.]+|\[[-\d., ]+\])\)")
+
+
+def lock(code: str) -> str:
+    """``code`` with every ``close(name, literal)`` replaced by a hashed check of it."""
+
+    def hashed(match: re.Match) -> str:
+        name, value = match["name"], ast.literal_eval(match["value"])
+        return f'matches("{name}", {name}, "{digest(name, value)}")'
+
+    return CHECK.sub(hashed, code)
+
+
 def render_code(code: str, version: str, where: str) -> tuple[str, list[str]]:
-    """A code cell's source for ``version``, and the answer names its regions assign."""
+    """A code cell's source for ``version``, and the answer names its regions assign.
+
+    In the student version, checks against literal answers are hashed (:func:`lock`).
+    """
     out, names = [], []
     for piece in split_regions(code, where):
         if not piece.solution:
-            out.append(piece.text)
+            out.append(piece.text if version == "solution" else lock(piece.text))
             continue
         name = answer_name(piece.text, where)
         names.append(name)

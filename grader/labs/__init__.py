@@ -4,8 +4,9 @@ A lab's grading module declares
 
 - ``TASKS``: each run of a student function on a frozen case;
 - ``CHECKS``: the numbers checks, with points summing to ``checks.NUMBERS_POINTS``;
-- ``LOSS_PI_ARGS`` and ``INFO_KEYS``: how loss_pi_fn is called, and what its pi_info holds;
-- ``MUTANTS``, ``MUST_CATCH`` and ``ALTERNATIVES``: the grader's self-test.
+- ``LOSS_PI_ARGS`` and ``INFO_KEYS``: how loss_pi_fn is called, and what its pi_info holds.
+
+Its self-test (mutants and correct alternatives) is in ``grader/selftest/<lab>.py``.
 """
 
 from __future__ import annotations
@@ -23,7 +24,3 @@ def grading(lab: str) -> ModuleType:
 
 TASKS = {lab: grading(lab).TASKS for lab in LABS}
 CHECKS = [check for lab in LABS for check in grading(lab).CHECKS]
-# name -> (lab, what it is, [(old, new), ...]), over every lab
-MUTANTS = {name: (lab, *m) for lab in LABS for name, m in grading(lab).MUTANTS.items()}
-ALTERNATIVES = {name: (lab, *a) for lab in LABS for name, a in grading(lab).ALTERNATIVES.items()}
-MUST_CATCH = {name: checks for lab in LABS for name, checks in grading(lab).MUST_CATCH.items()}

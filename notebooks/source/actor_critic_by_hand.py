@@ -41,9 +41,10 @@ not cell positions, so they are part of the notebook's interface:
 # **What the checks do.** While an answer is still `None`, its check prints
 # `not answered yet: <name>` and moves on, so the whole notebook runs from top to bottom
 # (*Run All*) at any time and shows which answers are missing. Once you have answered, the
-# check asserts your value (within $10^{-3}$, and vectors with their shape): a wrong answer
-# stops with an `AssertionError` that says what the quantity is made of; a right one prints
-# `ok: <name>`.
+# check compares your value with the answer (to about $10^{-3}$, and vectors with their
+# shape): a wrong answer stops with an `AssertionError` that says what the quantity is made
+# of; a right one prints `ok: <name>`. The checks compare a fingerprint (a hash) of your
+# rounded value with the answer's, so this notebook does not contain the answers.
 #
 # **Keep the names.** A grader reads the variables by name, wherever their cells end up:
 # `q_s0_a0`, `q_s1_a1`, `delta`, `grad_w0`, `grad_w1`, `w0_new`, `w1_new`, `grad_log_pi`,
@@ -124,6 +125,8 @@ not cell positions, so they are part of the notebook's interface:
 
 # %%
 import numpy as np
+
+from spinup_lite.answers import matches  # noqa: F401 - the hashed checks of the student version
 
 w0 = np.array([0.8, 1.0])  # Q_w(s, a=0) = w0ᵀx(s)
 w1 = np.array([0.4, 0.0])  # Q_w(s, a=1) = w1ᵀx(s)
@@ -328,7 +331,7 @@ if answered("theta_new"):
     )
     print("ok: theta_new")
 
-# %% [markdown]
+# %% [markdown solution]
 # So $w_0 = (0.72,\ 1)^\top$, $w_1 = (0.4,\ 0)^\top$ is unchanged, and
 # $\theta = (1.0585,\ 0.5)^\top$: only the first components move, because $x(s_0) = (1, 0)$.
 # The critic expected $0.8$ and got $0$, so $\delta < 0$: action 0 turned out worse than
@@ -466,7 +469,7 @@ if answered("v_theta_new"):
     )
     print("ok: v_theta_new")
 
-# %% [markdown]
+# %% [markdown solution]
 # **How the two versions differ.** With $\hat v$ the critic judges a *state*: its TD error
 # $\delta = r_1 + \gamma \hat v(s_1) - \hat v(s_0)$ needs no action at all, and, to the extent
 # that $\hat v \approx v_\pi$, it is a one-sample estimate of the advantage
@@ -522,7 +525,7 @@ if answered("whatif_theta_new"):
     )
     print("ok: whatif_theta_new")
 
-# %% [markdown]
+# %% [markdown solution]
 # **The sign of the step.** $\delta$ is negative again ($-0.4$): the critic expected
 # $Q_w(s_0, 1) = 0.4$ and the transition says $0$, so the action taken looks worse than
 # expected, and the actor makes *the action taken* less likely. The score points the way

@@ -13,9 +13,9 @@ generated from ``solutions/<name>.py``) plus a :class:`Lab` declaration in
 - the columns it logs beyond the ones every lab logs;
 - its settings for the grader's learning-curve checks, per env.
 
-Its numbers checks, mutants and correct alternatives live in the grader, in
-``grader/labs/<name>.py``. The one registration is the ``LABS`` tuple in
-``spinup_lite/algos/__init__.py``.
+Its numbers checks live in the grader, in ``grader/labs/<name>.py``, and its
+mutants and correct alternatives in ``grader/selftest/<name>.py``. The one
+registration is the ``LABS`` tuple in ``spinup_lite/algos/__init__.py``.
 """
 
 from __future__ import annotations

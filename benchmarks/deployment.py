@@ -1,0 +1,156 @@
+"""Grading a class: one submission on one core, the worst hang, and many submissions over MPI.
+
+    python benchmarks/deployment.py                      # everything (about 12 minutes here)
+    python benchmarks/deployment.py --part hang          # one part: one_core, hang, gradebook
+
+Prints, beside Gradescope's default limits (1/2 vCPU, 768 MB, 10 minutes):
+
+- **one_core**: ``taskset -c 0 python -m grader --submission solutions`` (both
+  labs, every check): wall time and the peak memory summed over the grader's
+  process tree (RSS, sampled every 50 ms). At half a CPU the time doubles.
+- **hang**: ``python -m grader --only numbers`` on a submission whose every
+  function loops forever with every catchable signal ignored: the worst case
+  of the numbers checks (goal ≤ 2 minutes).
+- **gradebook**: 20 submissions (the reference, the templates, mutants) with
+  ``--only numbers``, serial against ``mpiexec -n 3 python -m mpi4py.futures``
+  (one manager and two workers): wall times and the ratio, and whether the
+  scores agree.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from grader.implementations import materialise  # noqa: E402
+from grader.selftest import MUTANTS  # noqa: E402
+from spinup_lite.mpi import find_mpiexec  # noqa: E402
+from tests.test_sandbox import HANG_EVERYWHERE  # noqa: E402
+
+GRADESCOPE = "Gradescope's defaults: 1/2 vCPU, 768 MB, 10 minutes per submission"
+
+
+def tree_rss_mb(pid: int) -> float:
+    """The resident memory of ``pid`` and all its descendants, in MB."""
+    children: dict[int, list[int]] = {}
+    rss: dict[int, int] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            status = (entry / "status").read_text()
+        except OSError:
+            continue
+        ppid = int(stat.rsplit(")", 1)[1].split()[1])
+        children.setdefault(ppid, []).append(int(entry.name))
+        for line in status.splitlines():
+            if line.startswith("VmRSS:"):
+                rss[int(entry.name)] = int(line.split()[1])
+    total, todo = 0, [pid]
+    while todo:
+        p = todo.pop()
+        total += rss.get(p, 0)
+        todo += children.get(p, [])
+    return total / 1024
+
+
+def measure(cmd, cwd=ROOT, env=None) -> tuple[float, float, subprocess.CompletedProcess]:
+    """Run ``cmd``; its wall time, the peak RSS of its process tree, and its outcome."""
+    start = time.perf_counter()
+    with tempfile.TemporaryFile() as out:
+        proc = subprocess.Popen(cmd, cwd=cwd, env=env, stdout=out, stderr=subprocess.STDOUT)
+        peak = 0.0
+        while proc.poll() is None:
+            peak = max(peak, tree_rss_mb(proc.pid))
+            time.sleep(0.05)
+        wall = time.perf_counter() - start
+        out.seek(0)
+        text = out.read().decode(errors="replace")
+    return wall, peak, subprocess.CompletedProcess(cmd, proc.returncode, text)
+
+
+def env() -> dict:
+    return dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+
+
+def one_core(tmp: Path) -> None:
+    cmd = ["taskset", "-c", "0", sys.executable, "-m", "grader", "--submission", "solutions"]
+    wall, peak, done = measure([*cmd, "--out", str(tmp / "r.json")], env=env())
+    total = done.stdout.strip().splitlines()[-2] if done.stdout.strip() else "?"
+    print(f"one core, full grading of the reference: {wall:.0f} s ({total}); at half a CPU about")
+    print(f"  {2 * wall:.0f} s. Peak memory of the process tree: {peak:.0f} MB. {GRADESCOPE}.")
+
+
+def hang(tmp: Path) -> None:
+    folder = tmp / "hang"
+    folder.mkdir()
+    for lab in ("ppo", "vpg"):
+        source = (ROOT / "solutions" / f"{lab}.py").read_text()
+        (folder / f"{lab}.py").write_text(source + "\n" + HANG_EVERYWHERE)
+    cmd = [sys.executable, "-m", "grader", "--submission", str(folder), "--only", "numbers"]
+    wall, peak, done = measure([*cmd, "--out", str(tmp / "h.json")], env=env())
+    print(f"numbers checks, every function hanging with every signal ignored: {wall:.0f} s")
+    print(f"  (goal ≤ 120 s), peak memory {peak:.0f} MB, exit {done.returncode}")
+
+
+def submissions(tmp: Path, n: int = 20) -> Path:
+    folder = tmp / "class"
+    folder.mkdir()
+    for i, name in enumerate(sorted(MUTANTS)[: n - 2]):
+        lab = MUTANTS[name][0]
+        sub = materialise(name, folder / f"student{i:02d}")
+        for other in ("ppo", "vpg"):  # the other lab: the reference
+            if other != lab:
+                shutil.copy(ROOT / "solutions" / f"{other}.py", sub / f"{other}.py")
+    shutil.copytree(ROOT / "solutions", folder / "student98", ignore=shutil.ignore_patterns("_*"))
+    shutil.copytree(ROOT / "labs", folder / "student99", ignore=shutil.ignore_patterns("_*"))
+    return folder
+
+
+def gradebook(tmp: Path) -> None:
+    folder = submissions(tmp)
+    n = len(list(folder.iterdir()))
+    book = [sys.executable, "-m", "grader.gradebook", str(folder), "--only", "numbers"]
+    serial, _, done = measure([*book, "--out", str(tmp / "serial")], env=env())
+    assert done.returncode == 0, done.stdout
+    mpi = [find_mpiexec(), "-n", "3", sys.executable, "-m", "mpi4py.futures", *book[1:]]
+    parallel, _, done = measure([*mpi, "--out", str(tmp / "mpi")], env=env())
+    assert done.returncode == 0, done.stdout
+
+    def scores(out):
+        with open(tmp / out / "gradebook.csv") as f:
+            return sorted(map(tuple, csv.reader(f)))
+
+    same = scores("serial") == scores("mpi")
+    print(f"gradebook, {n} submissions, --only numbers: serial {serial:.0f} s; mpiexec -n 3")
+    ratio = serial / parallel
+    print(f"  (two workers) {parallel:.0f} s: {ratio:.2f}× faster; the same scores: {same}")
+
+
+PARTS = {"one_core": one_core, "hang": hang, "gradebook": gradebook}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--part", choices=list(PARTS), action="append")
+    args = parser.parse_args(argv)
+    print(f"cores: {len(os.sched_getaffinity(0))}")
+    for part in args.part or list(PARTS):
+        with tempfile.TemporaryDirectory() as tmp:
+            PARTS[part](Path(tmp))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,132 @@
+"""What the grader may use, and the limits every process it starts runs under.
+
+A container reports the host's cores and memory through ``os.cpu_count()`` and
+``/proc/meminfo``, not its own quota: Gradescope's default is half a virtual
+CPU and 768 MB on a host with many more. The pool of training runs and the
+memory cap of each worker are sized from what this process really has:
+
+- CPUs: the affinity mask (``taskset``), and the cgroup's CPU quota
+  (v2 ``cpu.max``, v1 ``cpu.cfs_quota_us / cpu.cfs_period_us``);
+- memory: the cgroup's limit (v2 ``memory.max``, v1 ``memory.limit_in_bytes``)
+  and the machine's available memory, whichever is smaller.
+
+Every child runs under :func:`child_setup`: it dies with its parent (the
+parent-death signal, so that no worker outlives a grader killed with SIGKILL)
+and its data segment is capped (``RLIMIT_DATA``, which counts the memory a
+process allocates, unlike ``RLIMIT_AS``, which counts the 650 MB of address
+space that importing torch reserves), so that a student function that
+allocates gigabytes fails its own task instead of getting the whole
+autograder killed.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import os
+import resource
+import signal
+from pathlib import Path
+
+MB = 1 << 20
+# What the grader's own process needs (it imports torch), before any worker.
+GRADER_MB = 260
+# The smallest and largest memory cap of one worker: a training run of the
+# reference needs about 300 MB; more than 2 GB is never needed.
+MIN_WORKER_MB, MAX_WORKER_MB = 400, 2048
+MEMORY_ENV = "SPINUP_GRADER_WORKER_MB"  # tells a worker its cap, for its error messages
+_PR_SET_PDEATHSIG = 1
+
+
+def _read(path: str) -> str | None:
+    try:
+        return Path(path).read_text().strip()
+    except OSError:
+        return None
+
+
+def _cgroup_dirs(controller: str) -> list[str]:
+    """The folders of this process's cgroup for ``controller``, v2 first, then v1."""
+    dirs = []
+    for line in (_read("/proc/self/cgroup") or "").splitlines():
+        hierarchy, controllers, path = line.split(":", 2)
+        if hierarchy == "0":
+            dirs.append(f"/sys/fs/cgroup{path}")
+        elif controller in controllers.split(","):
+            dirs.append(f"/sys/fs/cgroup/{controller}{path}")
+    return dirs
+
+
+def cpu_quota() -> float | None:
+    """The cgroup's CPU quota in CPUs (0.5 for Gradescope's default), or None if unlimited."""
+    for d in _cgroup_dirs("cpu"):
+        v2 = _read(f"{d}/cpu.max")
+        if v2 and not v2.startswith("max"):
+            quota, period = v2.split()
+            return int(quota) / int(period)
+        quota, period = _read(f"{d}/cpu.cfs_quota_us"), _read(f"{d}/cpu.cfs_period_us")
+        if quota and period and int(quota) > 0:
+            return int(quota) / int(period)
+    return None
+
+
+def available_cpus() -> float:
+    """The CPUs this process may use: its affinity, within its cgroup's quota."""
+    cpus = float(len(os.sched_getaffinity(0)))
+    quota = cpu_quota()
+    return min(cpus, quota) if quota else cpus
+
+
+def memory_limit_mb() -> float:
+    """The memory this process tree may use, in MB: the cgroup's limit or what is free."""
+    limits = []
+    for d in _cgroup_dirs("memory"):
+        for name in ("memory.max", "memory.limit_in_bytes"):
+            value = _read(f"{d}/{name}")
+            if value and value != "max" and int(value) < 1 << 60:
+                limits.append(int(value) / MB)
+    meminfo = _read("/proc/meminfo") or ""
+    for line in meminfo.splitlines():
+        if line.startswith("MemAvailable:"):
+            limits.append(int(line.split()[1]) / 1024)
+    return min(limits) if limits else float(MAX_WORKER_MB)
+
+
+def pool_size(override: int | None = None) -> int:
+    """How many training runs at a time: one per available CPU (at least one), or ``override``."""
+    if override:
+        return override
+    by_memory = (memory_limit_mb() - GRADER_MB) // MIN_WORKER_MB
+    return max(1, min(math.floor(available_cpus()), int(by_memory)))
+
+
+def worker_memory_mb(concurrent: int) -> int:
+    """The memory cap of one worker when ``concurrent`` run at once, in MB."""
+    share = (memory_limit_mb() - GRADER_MB) / max(1, concurrent)
+    return int(min(MAX_WORKER_MB, max(MIN_WORKER_MB, share)))
+
+
+def child_setup(parent_pid: int, memory_mb: int | None):
+    """A ``preexec_fn``: die with ``parent_pid`` and cap the data segment at ``memory_mb``.
+
+    It runs in the child after any change of user (``Popen(user=...)``), which
+    would clear the parent-death signal if it were set before. The signal is
+    sent when the parent *thread* ends, so children must be started from the
+    grader's main thread, as they are.
+    """
+
+    def setup() -> None:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+        if os.getppid() != parent_pid:  # the parent died before prctl took effect
+            os._exit(1)
+        if memory_mb:
+            cap = memory_mb * MB
+            resource.setrlimit(resource.RLIMIT_DATA, (cap, cap))
+
+    return setup
+
+
+def die_with_parent(parent_pid: int) -> None:
+    """For a process started by code we do not control (a notebook kernel): the same signal."""
+    child_setup(parent_pid, None)()

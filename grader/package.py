@@ -1,0 +1,208 @@
+"""Build what an instructor hands out: Gradescope's autograder.zip and the student handout.
+
+    python -m grader.package [--out dist] [--lab ppo --lab vpg] [--only numbers]
+
+``dist/autograder.zip`` is what Gradescope's "Configure Autograder" page takes:
+
+- ``setup.sh``: run once when Gradescope builds the image (Ubuntu, as root):
+  a virtual environment with the pinned dependencies (``requirements.txt``,
+  this machine's own versions; torch's CPU wheel) and the unprivileged user;
+- ``run_autograder``: run for every submission; it calls ``python -m
+  grader.autograder``, which seals the grader from the student's code and
+  writes ``/autograder/results/results.json``;
+- the grader, its data and the core; ``autograder.json`` names the labs graded.
+
+``dist/handout.zip`` is what students get: the lab templates, the core,
+train.py and test.py, the reference curves, the student versions of the
+notebooks, and the grader with its *visible* checks only (``python -m
+grader`` runs them locally; the hidden checks, their expected values and
+notebook 1's answers stay with the autograder).
+
+Neither holds solutions/, notebooks/solutions/, the notebook sources, the
+grader's self-test (``grader/selftest/``, edits of the solutions) or the tools
+that need the solutions. tests/test_package.py opens both and proves it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+from .checks import V, what_checks_read
+from .grade import DEFAULT_LABS, HANDOUT, LABS
+
+ROOT = Path(__file__).resolve().parents[1]
+HANDOUT_MARKER = HANDOUT.relative_to(ROOT).as_posix()  # grade.py: visible checks only
+
+# Never in either archive: the solutions, and what is made from or holds them.
+NEVER = (
+    "solutions/",
+    "notebooks/solutions/",
+    "notebooks/source/",
+    "grader/selftest/",
+    "tools/",
+    "tests/",
+    ".ci/",
+    "benchmarks/",
+)
+# The instructor's commands, which need the solutions or the self-test.
+INSTRUCTOR_ONLY = tuple(
+    f"grader/{name}.py"
+    for name in ("implementations", "calibrate", "make_expected", "make_results", "lab_sheet")
+) + ("grader/package.py",)
+AUTOGRADER = ("grader/", "spinup_lite/", "results/bands.json", "pyproject.toml")
+HANDOUT_FILES = (
+    "README.md",
+    "pyproject.toml",
+    "train.py",
+    "test.py",
+    "quickstart.sh",
+    "scripts/setup.sh",
+    "labs/",
+    "spinup_lite/",
+    "notebooks/",
+    "results/",
+    "grader/",
+)
+# In the handout, the grader's data holds only what the visible checks need.
+HANDOUT_SECRETS = ("grader/data/notebook1.json", "grader/data/expected.json")
+
+SETUP_SH = """#!/usr/bin/env bash
+# Gradescope runs this once, as root, when it builds the autograder image.
+set -euo pipefail
+cd /autograder/source
+if ! python3 -m venv --help > /dev/null 2>&1 || ! python3 -c 'import ensurepip' 2> /dev/null; then
+    apt-get update && apt-get install -y python3 python3-venv python3-pip
+fi
+python3 -m venv .venv
+.venv/bin/python -m pip install --quiet --upgrade pip
+.venv/bin/python -m pip install --quiet -r requirements.txt
+id spinup-student > /dev/null 2>&1 || \\
+    useradd --system --no-create-home --shell /usr/sbin/nologin spinup-student
+"""
+
+RUN_AUTOGRADER = """#!/usr/bin/env bash
+# Gradescope runs this, as root, for every submission. AUTOGRADER_ROOT and
+# AUTOGRADER_PYTHON let tests run it outside Gradescope's container.
+set -euo pipefail
+ROOT="${AUTOGRADER_ROOT:-/autograder}"
+PYTHON="${AUTOGRADER_PYTHON:-$ROOT/source/.venv/bin/python}"
+cd "$ROOT/source"
+exec "$PYTHON" -m grader.autograder --root "$ROOT"
+"""
+
+
+# Outside a git checkout (a copy, an unpacked archive): what .gitignore leaves out.
+IGNORED_DIRS = {".git", ".venv", "__pycache__", ".pytest_cache", ".ruff_cache"}
+IGNORED_AT_TOP = {"data", "dist", "build", "graded", "results.json", "results_summary.json"}
+
+
+def tracked_files() -> list[str]:
+    """The repository's files that git does not ignore (no caches, no venv, no local runs)."""
+    if not (ROOT / ".git").exists():
+        found = []
+        for folder, dirs, files in os.walk(ROOT):
+            dirs[:] = [d for d in dirs if d not in IGNORED_DIRS and not d.endswith(".egg-info")]
+            found += [(Path(folder) / f).relative_to(ROOT).as_posix() for f in files]
+        return sorted(
+            f
+            for f in found
+            if f.split("/")[0] not in IGNORED_AT_TOP and not ("/" not in f and f.endswith(".png"))
+        )
+    out = subprocess.run(
+        ["git", "ls-files", "-z", "--cached", "--others", "--exclude-standard"],
+        cwd=ROOT,
+        capture_output=True,
+        check=True,
+    ).stdout
+    return sorted(p for p in out.decode().split("\0") if p and (ROOT / p).is_file())
+
+
+def selected(files, include, exclude=()) -> list[str]:
+    def within(path, prefixes):
+        return any(path == p or (p.endswith("/") and path.startswith(p)) for p in prefixes)
+
+    excluded = NEVER + INSTRUCTOR_ONLY + tuple(exclude)
+    return [f for f in files if within(f, include) and not within(f, excluded)]
+
+
+def requirements() -> str:
+    """This machine's versions of everything installed, for Gradescope to install the same."""
+    frozen = subprocess.run(
+        [sys.executable, "-m", "pip", "freeze", "--exclude-editable"],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    pins = [line for line in frozen.splitlines() if line and not line.startswith("-e")]
+    # The +cpu torch wheel lives on PyTorch's own index (PyPI's torch pulls CUDA).
+    return "--extra-index-url https://download.pytorch.org/whl/cpu\n" + "\n".join(pins) + "\n"
+
+
+def add(z: zipfile.ZipFile, name: str, data: bytes | str, executable: bool = False) -> None:
+    info = zipfile.ZipInfo(name, date_time=(2020, 1, 1, 0, 0, 0))
+    info.external_attr = (0o755 if executable else 0o644) << 16
+    info.compress_type = zipfile.ZIP_DEFLATED
+    z.writestr(info, data)
+
+
+def visible_expected() -> dict:
+    """expected.json cut down to what the visible checks read (no hidden check's value)."""
+    from .labs import CHECKS
+
+    expected = json.loads((ROOT / "grader" / "data" / "expected.json").read_text())
+    return {
+        lab: what_checks_read([c for c in CHECKS if c.lab == lab and c.visibility == V], tasks)
+        for lab, tasks in expected.items()
+    }
+
+
+def build_autograder(path: Path, labs, only: str | None) -> list[str]:
+    files = selected(tracked_files(), AUTOGRADER)
+    with zipfile.ZipFile(path, "w") as z:
+        add(z, "setup.sh", SETUP_SH, executable=True)
+        add(z, "run_autograder", RUN_AUTOGRADER, executable=True)
+        add(z, "requirements.txt", requirements())
+        add(z, "autograder.json", json.dumps({"labs": list(labs), "only": only}, indent=1))
+        for f in files:
+            add(z, f, (ROOT / f).read_bytes())
+    return files
+
+
+def build_handout(path: Path) -> list[str]:
+    files = selected(tracked_files(), HANDOUT_FILES, exclude=HANDOUT_SECRETS)
+    with zipfile.ZipFile(path, "w") as z:
+        for f in files:
+            add(z, f"spinup_lite_lab/{f}", (ROOT / f).read_bytes(), f.endswith(".sh"))
+        add(z, "spinup_lite_lab/grader/data/expected.json", json.dumps(visible_expected()))
+        add(z, f"spinup_lite_lab/{HANDOUT_MARKER}", json.dumps({"visible_only": True}))
+    return files
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(prog="python -m grader.package", description=__doc__)
+    parser.add_argument("--out", default="dist", help="where the two archives go")
+    parser.add_argument(
+        "--lab",
+        choices=list(LABS),
+        action="append",
+        help=f"a lab the autograder grades (repeat; default: {', '.join(DEFAULT_LABS)})",
+    )
+    parser.add_argument("--only", choices=["numbers", "curves"], help="grade part of the checks")
+    args = parser.parse_args(argv)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
+    build_autograder(out / "autograder.zip", labs, args.only)
+    build_handout(out / "handout.zip")
+    print(f"wrote {out / 'autograder.zip'} (for Gradescope) and {out / 'handout.zip'} (students)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
