@@ -8,9 +8,9 @@ Prints, beside Gradescope's default limits (1/2 vCPU, 768 MB, 10 minutes):
 - **one_core**: ``taskset -c 0 python -m grader --submission solutions`` (both
   labs, every check): wall time and the peak memory summed over the grader's
   process tree (RSS, sampled every 50 ms). At half a CPU the time doubles.
-- **hang**: ``python -m grader --only numbers`` on a submission whose every
-  function loops forever with every catchable signal ignored: the worst case
-  of the numbers checks (goal ≤ 2 minutes).
+- **hang**: ``taskset -c 0 python -m grader --only numbers`` on a submission
+  whose every function loops forever with every catchable signal ignored: the
+  worst case of the numbers checks, on one core (goal ≤ 2 minutes).
 - **gradebook**: 20 submissions (the reference, the templates, mutants) with
   ``--only numbers``, serial against ``mpiexec -n 3 python -m mpi4py.futures``
   (one manager and two workers): wall times and the ratio, and whether the
@@ -98,9 +98,10 @@ def hang(tmp: Path) -> None:
     for lab in ("ppo", "vpg"):
         source = (ROOT / "solutions" / f"{lab}.py").read_text()
         (folder / f"{lab}.py").write_text(source + "\n" + HANG_EVERYWHERE)
-    cmd = [sys.executable, "-m", "grader", "--submission", str(folder), "--only", "numbers"]
+    cmd = ["taskset", "-c", "0", sys.executable, "-m", "grader", "--submission", str(folder)]
+    cmd += ["--only", "numbers"]
     wall, peak, done = measure([*cmd, "--out", str(tmp / "h.json")], env=env())
-    print(f"numbers checks, every function hanging with every signal ignored: {wall:.0f} s")
+    print(f"one core, numbers checks, every function hanging, signals ignored: {wall:.0f} s")
     print(f"  (goal ≤ 120 s), peak memory {peak:.0f} MB, exit {done.returncode}")
 
 

@@ -36,7 +36,7 @@ from . import limits
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTUP_S = 120.0  # importing torch at half a CPU; it ends when the worker says it is ready
-TASK_S = 15.0  # one task: the reference takes well under a second on any of them
+TASK_S = 10.0  # one task: the reference takes well under a second on any of them
 MAX_OUTPUT_BYTES = 20_000_000
 MPI_ENV_PREFIXES = ("PMI_", "PMIX_", "OMPI_", "MPI_LOCAL", "HYDRA_", "HYDI_")
 
@@ -137,18 +137,22 @@ def run_tasks(lab: str, path: str, tasks: list[dict], timeout_s: float = TASK_S)
 
 
 def run_many(jobs: list[tuple[str, str, list[dict]]], timeout_s: float = TASK_S) -> list[dict]:
-    """:func:`run_tasks` for several ``(lab, path, tasks)`` at once, one worker each at a time.
+    """:func:`run_tasks` for several ``(lab, path, tasks)``, as many side by side as the pool
+    allows (one on one CPU, so that memory stays one worker's), one worker each at a time.
 
     The workers are polled from this (the main) thread, as the parent-death
     signal needs.
     """
+    width = min(len(jobs), SANDBOX.pool()) or 1
     with private_dir("grader_") as tmp:
-        runs = [
-            _LabRun(lab, path, tasks, timeout_s, Path(tmp) / str(i), len(jobs))
-            for i, (lab, path, tasks) in enumerate(jobs)
-        ]
+        runs: list[_LabRun] = []
         try:
-            while not all(run.done for run in runs):
+            while len(runs) < len(jobs) or not all(run.done for run in runs):
+                while len(runs) < len(jobs) and sum(not r.done for r in runs) < width:
+                    lab, path, tasks = jobs[len(runs)]
+                    runs.append(
+                        _LabRun(lab, path, tasks, timeout_s, Path(tmp) / str(len(runs)), width)
+                    )
                 for run in runs:
                     run.poll()
                 time.sleep(0.02)
