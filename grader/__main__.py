@@ -11,6 +11,8 @@ not run (2: a bad argument, or results/bands.json missing or out of date;
 from __future__ import annotations
 
 import argparse
+import os
+import pwd
 import sys
 import tempfile
 import zipfile
@@ -18,6 +20,7 @@ from pathlib import Path
 
 from .curves import describe
 from .grade import DEFAULT_LABS, LABS, grade, table, write_reports
+from .limits import MIN_WORKER_MB
 from .notebook import FILENAME as NOTEBOOK_FILE
 from .notebook import LAB as NOTEBOOK
 from .sandbox import SANDBOX
@@ -57,6 +60,21 @@ def add_sandbox_flags(parser: argparse.ArgumentParser) -> None:
 
 
 def configure_sandbox(args) -> None:
+    """Set ``SANDBOX`` from the flags; a value it cannot use is a ValueError that says why."""
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be at least 1, not {args.workers}")
+    if args.worker_memory_mb is not None and args.worker_memory_mb < MIN_WORKER_MB:
+        raise ValueError(
+            f"--worker-memory-mb must be at least {MIN_WORKER_MB} (a worker imports torch), "
+            f"not {args.worker_memory_mb}"
+        )
+    if args.as_user:
+        try:
+            pwd.getpwnam(args.as_user)
+        except KeyError:
+            raise ValueError(f"--as-user {args.as_user}: no such user on this machine") from None
+        if os.geteuid() != 0:
+            raise ValueError("--as-user needs root: only root can start processes as another user")
     SANDBOX.workers = args.workers
     SANDBOX.memory_mb = args.worker_memory_mb
     SANDBOX.user = args.as_user
@@ -82,7 +100,10 @@ def main(argv=None) -> int:
     )
     add_sandbox_flags(parser)
     args = parser.parse_args(argv)
-    configure_sandbox(args)
+    try:
+        configure_sandbox(args)
+    except ValueError as exc:
+        parser.error(str(exc))  # exit 2, with the usage
 
     labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
     default = ROOT / ("notebooks" if labs == [NOTEBOOK] else "labs")

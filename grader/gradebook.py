@@ -92,6 +92,10 @@ def main(argv=None) -> int:
     parser.add_argument("--regrade", action="store_true", help="grade graded ones again")
     add_sandbox_flags(parser)
     args = parser.parse_args(argv)
+    try:
+        configure_sandbox(args)  # here too, so that a bad flag stops before any grading
+    except ValueError as exc:
+        parser.error(str(exc))
     labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
     sandbox = dict(
         workers=args.workers, worker_memory_mb=args.worker_memory_mb, as_user=args.as_user

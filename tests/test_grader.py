@@ -394,3 +394,17 @@ def test_gradebook_over_mpi_matches_serial_resumes_and_survives_a_broken_zip(tmp
     again = run_script(*book, "--out", out, cwd=ROOT, check=0)
     assert "2 already graded, 1 to grade" in again.stderr
     assert (out / "gradebook.csv").read_text() == serial
+
+
+@pytest.mark.parametrize(
+    "flags, says",
+    [
+        (["--workers", "0"], "--workers must be at least 1"),
+        (["--worker-memory-mb", "50"], "--worker-memory-mb must be at least"),
+        (["--as-user", "no-such-user-here"], "no such user on this machine"),
+    ],
+)
+def test_a_bad_sandbox_flag_is_a_clear_error_before_any_grading(flags, says, tmp_path):
+    result = run_script("-m", "grader", "--only", "numbers", *flags, cwd=tmp_path, check=2)
+    assert says in result.stderr
+    assert "Traceback" not in result.stderr
