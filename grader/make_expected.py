@@ -28,7 +28,7 @@ from grader.cases import build_cases
 from grader.checks import V, checks_table, what_checks_read
 from grader.implementations import materialise
 from grader.labs import CHECKS, TASKS
-from grader.sandbox import ROOT, SANDBOX, run_many
+from grader.sandbox import ROOT, run_many
 from grader.selftest import MUTANTS, READINGS
 
 DATA = ROOT / "grader" / "data"
@@ -36,12 +36,8 @@ MISTAKES = DATA / "mistakes.json"
 
 
 def run_all(jobs: dict[str, tuple[str, str, list[dict]]]) -> dict[str, dict]:
-    """``{name: results}`` of ``{name: (lab, path, tasks)}``, as many at a time as the pool."""
-    names, width, out = list(jobs), SANDBOX.pool(), {}
-    for i in range(0, len(names), width):
-        chunk = names[i : i + width]
-        out.update(zip(chunk, run_many([jobs[name] for name in chunk])))
-    return out
+    """``{name: results}`` of ``{name: (lab, path, tasks)}`` (run_many keeps to the pool)."""
+    return dict(zip(jobs, run_many(list(jobs.values()))))
 
 
 def reference_outputs() -> dict:

@@ -33,6 +33,7 @@ import sys
 import zipfile
 from pathlib import Path
 
+from .autograder import STUDENT
 from .checks import V, what_checks_read
 from .grade import DEFAULT_LABS, HANDOUT, LABS
 
@@ -72,7 +73,7 @@ HANDOUT_FILES = (
 # In the handout, the grader's data holds only what the visible checks need.
 HANDOUT_SECRETS = ("grader/data/notebook1.json", "grader/data/expected.json")
 
-SETUP_SH = """#!/usr/bin/env bash
+SETUP_SH = f"""#!/usr/bin/env bash
 # Gradescope runs this once, as root, when it builds the autograder image.
 set -euo pipefail
 cd /autograder/source
@@ -82,8 +83,8 @@ fi
 python3 -m venv .venv
 .venv/bin/python -m pip install --quiet --upgrade pip
 .venv/bin/python -m pip install --quiet -r requirements.txt
-id spinup-student > /dev/null 2>&1 || \\
-    useradd --system --no-create-home --shell /usr/sbin/nologin spinup-student
+id {STUDENT} > /dev/null 2>&1 || \\
+    useradd --system --no-create-home --shell /usr/sbin/nologin {STUDENT}
 """
 
 RUN_AUTOGRADER = """#!/usr/bin/env bash

@@ -107,12 +107,17 @@ def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
         )
 
 
+def hand_to_workers(path) -> None:
+    """Make ``path`` the workers' own, where they run as another user (:data:`SANDBOX`)."""
+    if SANDBOX.user:
+        account = pwd.getpwnam(SANDBOX.user)
+        os.chown(path, account.pw_uid, account.pw_gid)
+
+
 def private_dir(prefix: str) -> tempfile.TemporaryDirectory:
     """A temporary folder that the workers (perhaps another user) can write to."""
     tmp = tempfile.TemporaryDirectory(prefix=prefix)
-    if SANDBOX.user:
-        account = pwd.getpwnam(SANDBOX.user)
-        os.chown(tmp.name, account.pw_uid, account.pw_gid)
+    hand_to_workers(tmp.name)
     return tmp
 
 
@@ -182,9 +187,7 @@ class _LabRun:
         self.lab, self.path, self.timeout_s = lab, path, timeout_s
         self.folder, self.concurrent = folder, concurrent
         self.folder.mkdir()
-        if SANDBOX.user:
-            account = pwd.getpwnam(SANDBOX.user)
-            os.chown(self.folder, account.pw_uid, account.pw_gid)
+        hand_to_workers(self.folder)
         self.remaining = list(tasks)
         self.call = how_to_call(lab)
         self.results: dict[str, dict] = {}
@@ -205,9 +208,7 @@ class _LabRun:
             json.dumps({"tasks": self.remaining, "hung": self.hung, "call": self.call})
         )
         self.results_file.touch()
-        if SANDBOX.user:
-            account = pwd.getpwnam(SANDBOX.user)
-            os.chown(self.results_file, account.pw_uid, account.pw_gid)
+        hand_to_workers(self.results_file)  # the worker appends to it
         self.proc = spawn(
             "grader.worker",
             [self.lab, self.path, self.tasks_file, self.results_file],
@@ -228,11 +229,8 @@ class _LabRun:
             self.proc = None
 
     def poll(self) -> None:
-        if self.done:
+        if self.done or self._drain():
             return
-        for record in self._new_records():
-            if self._take(record):
-                return
         if self.proc.poll() is not None:
             self._records_then_fail(self._exit_reason())
         elif time.monotonic() > self.deadline:
@@ -241,6 +239,10 @@ class _LabRun:
             self._fail(f"printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB and was stopped")
         elif os.path.getsize(self.results_file) > MAX_OUTPUT_BYTES:
             self._fail("wrote more than 20 MB to the grader's results file and was stopped")
+
+    def _drain(self) -> bool:
+        """Take every record the worker has written since; True when this run is over."""
+        return any(self._take(record) for record in self._new_records())
 
     def _new_records(self) -> list[dict]:
         chunk = self.partial + self.reader.read()
@@ -300,10 +302,8 @@ class _LabRun:
 
     def _records_then_fail(self, reason: str) -> None:
         # The worker may have written its last records just before it ended.
-        for record in self._new_records():
-            if self._take(record):
-                return
-        self._fail(reason)
+        if not self._drain():
+            self._fail(reason)
 
     def _fail(self, reason: str) -> None:
         """The worker stopped on a task: that task fails, and a fresh worker runs the rest."""
