@@ -33,7 +33,7 @@ import numpy as np
 from spinup_lite.algos import LABS
 
 from . import curves
-from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, learning_score
+from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS
 from .implementations import materialise
 from .selftest import ALTERNATIVES, MUTANTS, READINGS
 
@@ -54,6 +54,7 @@ def done_runs() -> dict[tuple, dict]:
         (r["impl"], r["lab"], r["env_id"], r["seed"]): r
         for r in records
         if r.get("settings") == curves.settings(r["lab"], r["env_id"])
+        and r.get("evaluation") == curves.evaluation(r["lab"], r["env_id"])
     }
 
 
@@ -86,12 +87,16 @@ def train(labs, envs, fresh: int) -> None:
                         for seed in SEEDS
                     ]
         jobs = [j for j in jobs if (j["impl"], j["lab"], j["env_id"], j["seed"]) not in done]
+        # An implementation's seeds on one env train in one process, as in grading (a
+        # process costs about 2 s to start); the sort is stable, so they stay together.
+        for job in jobs:
+            job["batch"] = f"{job['impl']} {job['env_id']}"
         jobs = curves.longest_first(jobs)
         print(f"{len(jobs)} runs to do", flush=True)
         with open(RUNS, "a") as log:
 
             def record(job, result):
-                score = learning_score(result["returns"]) if "returns" in result else None
+                score = result.get("score")
                 log.write(
                     json.dumps(
                         {
@@ -100,6 +105,7 @@ def train(labs, envs, fresh: int) -> None:
                             "env_id": job["env_id"],
                             "seed": job["seed"],
                             "settings": job["settings"],
+                            "evaluation": job["evaluation"],
                             "score": score,
                             "error": result.get("error"),
                         }

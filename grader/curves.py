@@ -3,9 +3,12 @@
 Every setting lives in ``ENVS`` below, the one table that both
 ``python -m grader.make_results`` (the reference band in results/) and the
 grader read. A check trains the student's lab on one env with each of the
-grading ``SEEDS`` and passes when the *learning score* (the mean AverageEpRet
-over all epochs, i.e. the area under the learning curve, averaged over the
-seeds) reaches the band's threshold:
+grading ``SEEDS``. Each run saves its actor after a few epochs, and the grader
+plays those policies itself (grader/evaluate.py: student code never sees these
+episodes, so patching the env or the logger gains nothing). The check passes
+when the *learning score* (the mean evaluated return over the snapshots, i.e.
+the area under the evaluated learning curve, averaged over the seeds) reaches
+the band's threshold:
 
     threshold = mean_ref - Z * sd_ref / sqrt(len(SEEDS))
 
@@ -25,6 +28,7 @@ import numpy as np
 
 from spinup_lite.algos import LABS, get_lab
 
+from . import evaluate
 from .checks import Check
 from .sandbox import MAX_OUTPUT_BYTES, SANDBOX, log_tail, private_dir, spawn, stop
 
@@ -33,21 +37,39 @@ BANDS = ROOT / "results" / "bands.json"
 CURVE_POINTS = 30  # per lab; the numbers checks carry the other 70
 
 SEEDS = (1000, 1001, 1002)  # the grading seeds: the same for every student
-BAND_SEEDS = tuple(range(20))  # the reference runs in results/
+BAND_SEEDS = tuple(
+    range(30)
+)  # the reference runs in results/ (20 underestimated LunarLander's spread)
 Z = 3.0
 
-# Per env: its points, the wall-clock limit of one run, and the settings every lab
-# trains with there. Each lab's own settings per env (where its defaults can't learn
+# Per env: its points, the wall-clock limit of one run, the settings every lab trains
+# with there, and how its runs are played (``snapshots`` policies per run, ``episodes``
+# episodes each). Each lab's own settings per env (where its defaults can't learn
 # within the budget) are in its declaration, ``Lab.curves`` (spinup_lite/algos/<lab>.py).
+#
+# The budget is what one core grades in 4 minutes (both labs, every check; Gradescope
+# gives half a CPU and 10 minutes). CartPole-v1 and LunarLander-v3 tell most wrong
+# code from right; Pendulum-v1 and BipedalWalker-v3 mostly catch code that unlearns,
+# which shows early, so they get fewer epochs (grader/README.md, "Calibration").
 ENVS = {
-    "CartPole-v1": dict(points=9, limit_s=60, every_lab=dict(epochs=20)),
-    "LunarLander-v3": dict(points=7, limit_s=90, every_lab=dict(epochs=25)),
-    # The usual Pendulum settings: its reward depends on the state now, so a short
-    # horizon (gamma 0.9) is enough; a wider net learns faster in 25 epochs.
-    "Pendulum-v1": dict(
-        points=7, limit_s=90, every_lab=dict(epochs=25, gamma=0.9, lam=0.95, hidden_sizes=[64, 64])
+    "CartPole-v1": dict(
+        points=9, limit_s=60, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=10)
     ),
-    "BipedalWalker-v3": dict(points=7, limit_s=150, every_lab=dict(epochs=25)),
+    "LunarLander-v3": dict(
+        points=7, limit_s=90, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=5)
+    ),
+    # The usual Pendulum settings: its reward depends on the state now, so a short
+    # horizon (gamma 0.9) is enough; a wider net learns faster.
+    "Pendulum-v1": dict(
+        points=7,
+        limit_s=90,
+        every_lab=dict(epochs=15, gamma=0.9, lam=0.95, hidden_sizes=[64, 64]),
+        evaluation=dict(snapshots=3, episodes=5),
+    ),
+    # A walker that stands still plays 1000 steps an episode: few episodes, few snapshots.
+    "BipedalWalker-v3": dict(
+        points=7, limit_s=90, every_lab=dict(epochs=8), evaluation=dict(snapshots=3, episodes=3)
+    ),
 }
 assert sum(e["points"] for e in ENVS.values()) == CURVE_POINTS
 
@@ -55,6 +77,16 @@ assert sum(e["points"] for e in ENVS.values()) == CURVE_POINTS
 def settings(lab: str, env_id: str) -> dict:
     """The keyword arguments of :func:`spinup_lite.algos.train` for ``env_id``'s curve check."""
     return {**ENVS[env_id]["every_lab"], **get_lab(lab).curves[env_id]}
+
+
+def evaluation(lab: str, env_id: str) -> dict:
+    """How the runs of ``lab``'s check on ``env_id`` are played: after which epochs the
+    actor is saved, and how many episodes each snapshot plays."""
+    spec = ENVS[env_id]["evaluation"]
+    return dict(
+        epochs=evaluate.snapshot_epochs(settings(lab, env_id)["epochs"], spec["snapshots"]),
+        episodes=spec["episodes"],
+    )
 
 
 def check_name(lab: str, env_id: str) -> str:
@@ -69,7 +101,7 @@ CURVE_CHECKS = [
         "visible",
         [],
         f"learns {env_id} about as fast as the reference ({settings(lab, env_id)['epochs']} "
-        f"epochs, seeds {', '.join(map(str, SEEDS))})",
+        f"epochs, seeds {', '.join(map(str, SEEDS))}; the grader plays the saved policies)",
         judge=None,
     )
     for lab in LABS
@@ -78,7 +110,8 @@ CURVE_CHECKS = [
 
 
 def learning_score(returns) -> float:
-    """Mean AverageEpRet over the epochs (epochs with no finished episode are skipped)."""
+    """Mean AverageEpRet over the epochs (epochs with no finished episode are skipped): what
+    the training process reported, shown beside the evaluated score but never graded."""
     finite = [r for r in returns if math.isfinite(r)]
     return float(np.mean(finite)) if finite else -math.inf
 
@@ -93,63 +126,90 @@ def make_job(lab, path, env_id, seed, output_dir=None) -> dict:
         env_id=env_id,
         seed=seed,
         settings=settings(lab, env_id),
+        evaluation=evaluation(lab, env_id),
         output_dir=output_dir,
         limit_s=ENVS[env_id]["limit_s"],
     )
 
 
 def train_all(jobs: list[dict], procs: int | None = None, progress=None) -> list[dict]:
-    """Run every job, ``procs`` at a time; one result per job, in order, whatever happens.
+    """Run every job, ``procs`` processes at a time; one result per job, in order, whatever
+    happens.
 
-    Each result is ``{"returns": [...], "seconds": s}`` or ``{"error": message}``.
-    A run that passes its ``limit_s`` is killed, and the runs of the same
-    ``group`` (by default the lab) that have not started are skipped: a hanging
-    update would hang them all. A run that fails skips the other seeds of its
-    group on the same env: that check has failed already.
+    Each result is ``{"returns": [...], "seconds": s, "evaluated": [[...], ...], "score": x}``
+    (the training process's AverageEpRet per epoch, then what the grader measured
+    by playing the run's snapshots, and the learning score from those) or
+    ``{"error": message}``.
+
+    Consecutive jobs with the same ``batch`` key train one after another in one
+    process: the grader batches the three seeds of a check, since a process
+    costs about 2 s to start (torch and its optimisers' imports), a third of a
+    CartPole run. Each job keeps its own ``limit_s``, counted from the end of
+    the one before. A run that passes its limit is killed, and the runs of the
+    same ``group`` (by default the lab) that have not started are skipped: a
+    hanging update would hang them all. A run that fails skips the other seeds
+    of its group on the same env: that check has failed already.
     """
     procs = procs or SANDBOX.pool()
     results: list[dict | None] = [None] * len(jobs)
-    pending = list(range(len(jobs)))
-    running = {}  # job index -> (process, deadline, files)
+    running: list[_Worker] = []
     with private_dir("grader_curves_") as tmp:
         try:
-            _run_pool(jobs, procs, progress, tmp, results, pending, running)
+            _run_pool(jobs, procs, progress, Path(tmp), results, batches(jobs), running)
         finally:  # Ctrl-C, or any error here: no training run outlives the grader
-            for proc, _, _ in running.values():
-                stop(proc)
+            for worker in running:
+                stop(worker.proc)
     return results
+
+
+def batches(jobs: list[dict]) -> list[list[int]]:
+    """The indices of ``jobs``, consecutive jobs with the same ``batch`` key together."""
+    out: list[list[int]] = []
+    for i, job in enumerate(jobs):
+        key = job.get("batch")
+        if out and key is not None and jobs[out[-1][-1]].get("batch") == key:
+            out[-1].append(i)
+        else:
+            out.append([i])
+    return out
 
 
 def _run_pool(jobs, procs, progress, tmp, results, pending, running) -> None:
     skip: dict = {}  # group or (group, env) -> why its runs that have not started are skipped
+
+    def why_skipped(i):
+        return skip.get(group(jobs[i])) or skip.get((group(jobs[i]), jobs[i]["env_id"]))
+
+    def record(i, result, timed_out):
+        if result is None:  # its process ended before it started
+            result = {"error": why_skipped(i) or "not run", "skipped": True}
+        results[i] = result
+        if timed_out:
+            skip[group(jobs[i])] = (
+                f"not run: an earlier {jobs[i]['lab']} run took longer than its limit"
+            )
+        elif "error" in result and not result.get("skipped"):
+            skip[(group(jobs[i]), jobs[i]["env_id"])] = (
+                f"not run: seed {jobs[i]['seed']} failed already"
+            )
+        if progress:
+            progress(jobs[i], result)
+
     while pending or running:
         while pending and len(running) < procs:
-            i = pending.pop(0)
-            why = skip.get(group(jobs[i])) or skip.get((group(jobs[i]), jobs[i]["env_id"]))
-            if why:
-                results[i] = {"error": why, "skipped": True}
-                if progress:
-                    progress(jobs[i], results[i])
-                continue
-            running[i] = _start(jobs[i], Path(tmp) / str(i), procs)
-        for i, (proc, deadline, files) in list(running.items()):
-            done = proc.poll() is not None
-            timed_out = not done and time.monotonic() >= deadline
-            if not (done or timed_out or files["log"].stat().st_size >= MAX_OUTPUT_BYTES):
-                continue
-            stop(proc)
-            results[i] = _result(jobs[i], proc, files, done)
-            if timed_out:
-                skip[group(jobs[i])] = (
-                    f"not run: an earlier {jobs[i]['lab']} run took longer than its limit"
-                )
-            elif "error" in results[i]:
-                skip[(group(jobs[i]), jobs[i]["env_id"])] = (
-                    f"not run: seed {jobs[i]['seed']} failed already"
-                )
-            del running[i]
-            if progress:
-                progress(jobs[i], results[i])
+            todo = []
+            for i in pending.pop(0):
+                if why_skipped(i):
+                    record(i, None, False)
+                else:
+                    todo.append(i)
+            if todo:
+                running.append(_Worker(jobs, todo, tmp, procs))
+        for worker in list(running):
+            for i, result, timed_out in worker.poll():
+                record(i, result, timed_out)
+            if worker.done:
+                running.remove(worker)
         time.sleep(0.05)
 
 
@@ -157,38 +217,100 @@ def group(job: dict) -> str:
     return job.get("group", job["lab"])
 
 
-def _start(job: dict, base: Path, concurrent: int):
-    files = {
-        "job": base.with_suffix(".job.json"),
-        "result": base.with_suffix(".result.json"),
-        "log": base.with_suffix(".log"),
-    }
-    files["job"].write_text(json.dumps(job))
-    proc = spawn("grader.train_worker", [files["job"], files["result"]], files["log"], concurrent)
-    return proc, time.monotonic() + job["limit_s"], files
+class _Worker:
+    """One training process (``train_worker.py``), running the jobs ``idx`` in turn."""
 
+    def __init__(self, jobs: list[dict], idx: list[int], tmp: Path, concurrent: int):
+        self.jobs, self.idx = jobs, idx
+        self.files = [
+            {"result": tmp / f"{i}.result.json", "snapshots": str(tmp / f"{i}.snapshot")}
+            for i in idx
+        ]
+        batch = [
+            {
+                **jobs[i],
+                "result_file": str(f["result"]),
+                "evaluation": {**jobs[i]["evaluation"], "prefix": f["snapshots"]},
+            }
+            for i, f in zip(idx, self.files)
+        ]
+        job_file = tmp / f"{idx[0]}.jobs.json"
+        job_file.write_text(json.dumps(batch))
+        self.log = tmp / f"{idx[0]}.log"
+        self.proc = spawn("grader.train_worker", [job_file], self.log, concurrent)
+        self.k = 0  # the job it is running now
+        self.deadline = time.monotonic() + jobs[idx[0]]["limit_s"]
+        self.done = False
 
-def _result(job: dict, proc, files: dict, finished: bool) -> dict:
-    where = f"{job['env_id']}, seed {job['seed']}"
-    if not finished:
-        if files["log"].stat().st_size >= MAX_OUTPUT_BYTES:
+    def poll(self) -> list[tuple[int, dict | None, bool]]:
+        """The jobs that ended since the last call, as ``(index, result, timed_out)``; the
+        result is None for a job its process never started (an earlier one failed)."""
+        ended = self._collect()
+        if self.k == len(self.idx):
+            self._close()
+            return ended
+        exited = self.proc.poll() is not None
+        timed_out = not exited and time.monotonic() >= self.deadline
+        flooded = self.log.stat().st_size >= MAX_OUTPUT_BYTES
+        if exited or timed_out or flooded:
+            stop(self.proc)
+            ended += self._collect()  # a result written just before it ended
+            if self.k < len(self.idx):
+                i = self.idx[self.k]
+                ended.append((i, self._failure(self.jobs[i], exited), timed_out and not flooded))
+                ended += [(j, None, False) for j in self.idx[self.k + 1 :]]
+            self._close()
+        return ended
+
+    def _collect(self) -> list:
+        """The jobs whose result file is there (each written whole, with os.replace). After
+        one that failed, the process runs no more: the rest are reported as not started."""
+        ended = []
+        while self.k < len(self.idx) and self.files[self.k]["result"].exists():
+            i = self.idx[self.k]
+            result = _result(self.jobs[i], self.files[self.k]["result"])
+            result = _evaluated(self.jobs[i], result, self.files[self.k])
+            ended.append((i, result, False))
+            self.k += 1
+            if "error" in result:
+                ended += [(j, None, False) for j in self.idx[self.k :]]
+                self.k = len(self.idx)
+            elif self.k < len(self.idx):
+                self.deadline = time.monotonic() + self.jobs[self.idx[self.k]]["limit_s"]
+        return ended
+
+    def _failure(self, job: dict, exited: bool) -> dict:
+        where = f"{job['env_id']}, seed {job['seed']}"
+        if self.log.stat().st_size >= MAX_OUTPUT_BYTES:
             return {
                 "error": f"{where}: printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB "
                 "and was stopped"
             }
-        return {
-            "error": f"{where}: took longer than {job['limit_s']} s and was stopped "
-            "(an infinite loop, or a very slow update?)"
-        }
-    try:
-        out = json.loads(files["result"].read_text())
-    except (OSError, ValueError):
-        tail = log_tail(files["log"])
+        if not exited:
+            return {
+                "error": f"{where}: took longer than {job['limit_s']} s and was stopped "
+                "(an infinite loop, or a very slow update?)"
+            }
+        tail = log_tail(self.log)
         detail = f"; its last output: {tail}" if tail else ""
         return {
             "error": f"{where}: the training process ended without a result "
-            f"(exit code {proc.returncode}){detail}"
+            f"(exit code {self.proc.returncode}){detail}"
         }
+
+    def _close(self) -> None:
+        stop(self.proc)
+        self.done = True
+
+
+def _result(job: dict, result_file: Path) -> dict:
+    where = f"{job['env_id']}, seed {job['seed']}"
+    try:
+        out = json.loads(result_file.read_text())
+    except (OSError, ValueError):
+        return {"error": f"{where}: the training process wrote an unreadable result"}
+    if not isinstance(out, dict):
+        return {"error": f"{where}: the training process returned no learning curve"}
     if "error" in out:
         return {"error": f"{where}: {out['error']}"}
     if not (
@@ -196,6 +318,18 @@ def _result(job: dict, proc, files: dict, finished: bool) -> dict:
     ):
         return {"error": f"{where}: the training process returned no learning curve"}
     return out
+
+
+def _evaluated(job: dict, result: dict, files: dict) -> dict:
+    """``result`` with what the grader measures by playing the run's saved policies."""
+    if "error" in result:
+        return result
+    spec = {**job["evaluation"], "prefix": files["snapshots"]}
+    try:
+        evaluated = evaluate.evaluate_run({**job, "evaluation": spec})
+    except evaluate.BadSnapshotError as exc:
+        return {"error": f"{job['env_id']}, seed {job['seed']}: the policy saved {exc}"}
+    return {**result, "evaluated": evaluated, "score": evaluate.run_score(evaluated)}
 
 
 # -- the band, and judging -------------------------------------------------------------------
@@ -216,6 +350,7 @@ def load_bands(labs) -> dict:
             if (
                 band is None
                 or band["settings"] != settings(lab, env_id)
+                or band.get("evaluation") != evaluation(lab, env_id)
                 or bands.get("z") != Z
                 or bands.get("grading_seeds") != len(SEEDS)
             ):
@@ -237,16 +372,20 @@ def judge(lab: str, env_id: str, runs: list[dict], band: dict):
     ]
     if errors:
         return False, errors[0]  # the run that failed, not one skipped because of it
-    per_seed = [learning_score(r["returns"]) for r in runs]
+    per_seed = [r["score"] for r in runs]
     score = float(np.mean(per_seed))
+    reported = float(np.mean([learning_score(r["returns"]) for r in runs]))
     ref = (
         f"the reference scores {band['mean']:.1f} ± {band['sd']:.1f} (mean ± sd over "
         f"{len(band['stats'])} seeds); passing needs ≥ {band['threshold']:.1f}"
     )
+    spec = evaluation(lab, env_id)
     got = (
-        f"learning score (mean AverageEpRet over {settings(lab, env_id)['epochs']} epochs, "
-        f"averaged over seeds {', '.join(map(str, SEEDS))}): {score:.1f} "
-        f"(per seed: {', '.join(f'{s:.1f}' for s in per_seed)}); {ref}"
+        f"learning score (the grader played your policy after epochs "
+        f"{', '.join(str(e + 1) for e in spec['epochs'])}, {spec['episodes']} episodes each: "
+        f"mean return, averaged over seeds {', '.join(map(str, SEEDS))}): {score:.1f} "
+        f"(per seed: {', '.join(f'{s:.1f}' for s in per_seed)}; your progress tables' mean "
+        f"AverageEpRet was {reported:.1f}); {ref}"
     )
     if score >= band["threshold"]:
         return True, got
@@ -275,7 +414,9 @@ def grade_curves(
                     f"no {lab}.py in the submission: the {lab} lab scores 0",
                 )
             else:
-                jobs += [make_job(lab, path, env_id, seed) for seed in SEEDS]
+                # One process trains a check's seeds one after another.
+                batch = check_name(lab, env_id)
+                jobs += [dict(make_job(lab, path, env_id, seed), batch=batch) for seed in SEEDS]
     jobs = order_for_grading(jobs)
     by_check: dict[str, list[dict]] = {}
     for job, result in zip(jobs, train_all(jobs, progress=progress)):
@@ -292,20 +433,17 @@ def describe(job: dict, result: dict) -> str:
     if "error" in result:
         return f"{what}: {result['error']}"
     return (
-        f"{what}: learning score {learning_score(result['returns']):.1f} "
-        f"({result['seconds']:.0f} s)"
+        f"{what}: learning score {result['score']:.1f} (the run itself reported "
+        f"{learning_score(result['returns']):.1f}; {result['seconds']:.0f} s)"
     )
 
 
 def order_for_grading(jobs: list[dict]) -> list[dict]:
-    """Each lab's cheapest run first (a hang or crash shows at once), then longest first."""
+    """Each lab's cheapest check first (a hang or crash shows at once), then the longest
+    first; the seeds of a check stay together (the sorts are stable)."""
     cheapest = min(ENVS, key=lambda env_id: ENVS[env_id]["limit_s"])
-    first = {}
-    for i, job in enumerate(jobs):
-        if job["env_id"] == cheapest:
-            first.setdefault(job["lab"], i)
-    rest = [j for i, j in enumerate(jobs) if i not in first.values()]
-    return [jobs[i] for i in first.values()] + longest_first(rest)
+    first = [j for j in jobs if j["env_id"] == cheapest]
+    return first + longest_first([j for j in jobs if j["env_id"] != cheapest])
 
 
 def longest_first(jobs: list[dict]) -> list[dict]:

@@ -29,8 +29,9 @@ import signal
 from pathlib import Path
 
 MB = 1 << 20
-# What the grader's own process needs (it imports torch), before any worker.
-GRADER_MB = 260
+# What the grader's own process needs before any worker: it never imports torch (about
+# 50 MB, measured with a curve run's evaluation), with room to spare.
+GRADER_MB = 120
 # The smallest and largest memory cap of one worker: a training run of the
 # reference needs about 300 MB; more than 2 GB is never needed.
 MIN_WORKER_MB, MAX_WORKER_MB = 400, 2048

@@ -6,6 +6,7 @@ Trains solutions/ on every env of grader/curves.py's ENVS with each of its
 BAND_SEEDS and writes, under results/:
 
     runs/<env>/<lab>/seed<k>/progress.txt   the reference progress tables
+    runs/<env>/<lab>/seed<k>/evaluation.json what the grader measured playing its snapshots
     lesson_10_results_<env>.png             every lab, mean ± std over the seeds
     bands.json                              what the curve checks compare against
     README.md                               what was run, with which settings, how long it took
@@ -29,7 +30,7 @@ from spinup_lite.algos import LABS
 from spinup_lite.plot import read_progress
 
 from . import curves
-from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, Z, learning_score, settings, threshold
+from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, Z, evaluation, settings, threshold
 
 RESULTS = BANDS.parent
 SOLUTIONS = curves.ROOT / "solutions"
@@ -40,11 +41,15 @@ def run_dir(env_id: str, lab: str, seed: int) -> Path:
 
 
 def band_of(lab: str, env_id: str) -> dict:
-    """The band, read back from the progress tables of the reference runs."""
+    """The band, read back from the reference runs' evaluations (and their tables' times)."""
     tables = [read_progress(run_dir(env_id, lab, seed) / "progress.txt") for seed in BAND_SEEDS]
-    stats = [learning_score(t["AverageEpRet"]) for t in tables]
+    stats = [
+        json.loads((run_dir(env_id, lab, seed) / "evaluation.json").read_text())["score"]
+        for seed in BAND_SEEDS
+    ]
     return {
         "settings": settings(lab, env_id),
+        "evaluation": evaluation(lab, env_id),
         "seeds": list(BAND_SEEDS),
         "stats": stats,
         "mean": float(np.mean(stats)),
@@ -102,8 +107,12 @@ def run_reference(jobs: list[dict]):
         jobs, progress=lambda job, result: print(curves.describe(job, result), flush=True)
     )
     wall = time.time() - start
-    for job in jobs:
+    for job, result in zip(jobs, results):
         (Path(job["output_dir"]) / "model.pt").unlink(missing_ok=True)
+        if "score" in result:
+            evaluated = {k: result[k] for k in ("evaluated", "score")}
+            record = {**job["evaluation"], **evaluated}
+            (Path(job["output_dir"]) / "evaluation.json").write_text(json.dumps(record) + "\n")
     failed = [r["error"] for r in results if "error" in r]
     if failed:
         print("error: the reference failed to train:\n" + "\n".join(failed), file=sys.stderr)
@@ -120,6 +129,10 @@ def summarise(labs, envs, wall) -> None:
         for lab in labs:
             bands["labs"].setdefault(lab, {})[env_id] = band_of(lab, env_id)
     if wall is not None:
+        # This run's time replaces those of earlier runs it redid.
+        bands["wall_seconds"] = {
+            what: s for what, s in bands["wall_seconds"].items() if not _overlaps(what, labs, envs)
+        }
         bands["wall_seconds"][", ".join(labs) + " on " + ", ".join(envs)] = round(wall)
     BANDS.write_text(json.dumps(bands, indent=1) + "\n")
 
@@ -138,6 +151,12 @@ def summarise(labs, envs, wall) -> None:
         )
     (RESULTS / "README.md").write_text(readme(bands))
     print(f"Wrote {RESULTS}")
+
+
+def _overlaps(what: str, labs, envs) -> bool:
+    """Whether the run ``what`` (``"lab, lab on env, env"``) redid some of ``labs`` on ``envs``."""
+    their_labs, their_envs = (part.split(", ") for part in what.split(" on ", 1))
+    return bool(set(their_labs) & set(labs)) and bool(set(their_envs) & set(envs))
 
 
 def train_command(lab: str, env_id: str, seed: int = 0) -> str:
@@ -227,8 +246,9 @@ Everything here comes from one command (on 2 cores; it runs two trainings at a t
   labs' runs differ (VPG's larger pi_lr, say).
 - `runs/<env>/<lab>/seed<k>/progress.txt` and `config.json`: each reference run.
 - `bands.json`: what the grader's learning-curve checks compare with. The
-  *learning score* of a run is its mean AverageEpRet over all epochs; a
-  submission passes when its score averaged over the grading seeds
+  *learning score* of a run is the mean return the grader measures by playing
+  the policy the run saved after a few epochs (`evaluation.json` beside each
+  run's table); a submission passes when its score averaged over the grading seeds
   ({", ".join(map(str, SEEDS))}) reaches mean − {Z:g} · sd / √{len(SEEDS)}.
 - `lab_sheet/`: the lab sheet's CartPole-v1 transcripts, reproduced
   (`python -m grader.lab_sheet`).

@@ -1,33 +1,49 @@
-"""Trains one learning-curve run with a student's lab file, in a process of its own.
+"""Trains learning-curve runs with a student's lab file, one after another, in a process of its own.
 
-    python -m grader.train_worker JOB_JSON RESULT_JSON
+    python -m grader.train_worker JOBS_JSON
 
-JOB_JSON holds ``lab``, ``path`` (the student's file), ``env_id``, ``seed``,
-``settings`` (the lab's settings, as :func:`spinup_lite.algos.train` takes them)
-and ``output_dir`` (where progress.txt goes, or null). RESULT_JSON receives
-``{"returns": [AverageEpRet of each epoch], "seconds": ...}`` or ``{"error": ...}``.
+JOBS_JSON holds a list of jobs, each with ``lab``, ``path`` (the student's
+file), ``env_id``, ``seed``, ``settings`` (the lab's settings, as
+:func:`spinup_lite.algos.train` takes them), ``evaluation`` (after which
+``epochs`` to save the actor, at ``prefix<epoch>.pt``: the grader plays those
+policies itself, grader/evaluate.py), ``output_dir`` (where progress.txt goes,
+or null) and ``result_file``. Each result file receives
+``{"returns": [AverageEpRet of each epoch], "seconds": ...}`` or
+``{"error": ...}`` as its run ends, written whole (the grader starts the next
+run's clock when it appears). The first run that fails ends the process: the
+check has failed already.
+
+The student's file is imported afresh for every run, so no state of one seed's
+run reaches the next.
 """
 
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 
+from grader.evaluate import save_snapshot
 from grader.worker import import_student, student_error
 from spinup_lite.algos import get_lab, train
 
-_dump = json.dump  # kept before student code can replace it
+# Kept before student code can replace them.
+_dump, _replace = json.dump, os.replace
 
 
-def main(argv) -> int:
-    job_file, result_file = argv
-    with open(job_file) as f:
-        job = json.load(f)
+def run(job: dict) -> dict:
+    """One training run: its AverageEpRet per epoch, or the student's error."""
     start = time.time()
     try:
         lab = get_lab(job["lab"])
         module = import_student(job["lab"], job["path"])
+        snapshots = job["evaluation"]
+
+        def on_epoch(epoch, ac):
+            if epoch in snapshots["epochs"]:
+                save_snapshot(snapshots["prefix"], epoch, ac)
+
         history = train(
             lab,
             module,
@@ -35,16 +51,29 @@ def main(argv) -> int:
             seed=job["seed"],
             output_dir=job["output_dir"],
             quiet=True,
+            on_epoch=on_epoch,
             **job["settings"],
         )
-        out = {
+        return {
             "returns": [float(row["AverageEpRet"]) for row in history],
             "seconds": time.time() - start,
         }
     except BaseException as exc:  # noqa: BLE001 - student code may raise anything
-        out = {"error": student_error(exc, job["path"])}
-    with open(result_file, "w") as f:
-        _dump(out, f)
+        return {"error": student_error(exc, job["path"])}
+
+
+def main(argv) -> int:
+    (jobs_file,) = argv
+    with open(jobs_file) as f:
+        jobs = json.load(f)
+    for job in jobs:
+        out = run(job)
+        partial = job["result_file"] + ".part"
+        with open(partial, "w") as f:
+            _dump(out, f)
+        _replace(partial, job["result_file"])
+        if "error" in out:
+            break
     return 0
 
 

@@ -23,20 +23,20 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
-from gymnasium import spaces
 from torch import nn
 from torch.distributions import Categorical, Normal
 
+from .spaces import SUPPORTED, UnsupportedSpaceError, action_output, observation_input
+
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
 
-SUPPORTED = (
-    "Supported: observation spaces Box with one dimension, or Discrete; "
-    "action spaces Discrete or Box with one dimension."
-)
-
-
-class UnsupportedSpaceError(ValueError):
-    """Raised for an observation or action space that the MLP builders can't handle."""
+__all__ = [
+    "ACTIVATIONS",
+    "SUPPORTED",
+    "MLPActorCritic",
+    "UnsupportedSpaceError",
+    "observation_input",
+]
 
 
 class MLP(nn.Module):
@@ -120,28 +120,6 @@ class Critic(nn.Module):
         return self.v_net(obs).squeeze(-1)  # [N, 1] -> [N]
 
 
-def observation_input(space: spaces.Space) -> tuple[int, int | None]:
-    """Network input size for ``space`` and, for Discrete spaces, the one-hot size."""
-    if isinstance(space, spaces.Discrete):
-        if space.start != 0:
-            raise UnsupportedSpaceError(
-                f"Observation space {space} starts at {space.start}; only Discrete spaces "
-                "that start at 0 are supported. " + SUPPORTED
-            )
-        return int(space.n), int(space.n)
-    if isinstance(space, spaces.Box) and len(space.shape) == 1:
-        return int(space.shape[0]), None
-    if isinstance(space, spaces.Box):
-        hint = (
-            " It looks like an image: an MLP needs a flat vector, so this needs a CNN "
-            "or a wrapper such as gymnasium.wrappers.FlattenObservation."
-        )
-        raise UnsupportedSpaceError(
-            f"Observation space {space} has shape {space.shape}.{hint} {SUPPORTED}"
-        )
-    raise UnsupportedSpaceError(f"Observation space {space} is not supported. {SUPPORTED}")
-
-
 class MLPActorCritic(nn.Module):
     """A policy ``pi`` and a value function ``v``, two separate MLPs.
 
@@ -156,23 +134,9 @@ class MLPActorCritic(nn.Module):
         super().__init__()
         obs_in, one_hot = observation_input(observation_space)
         hidden_sizes = tuple(int(h) for h in hidden_sizes)
-        if isinstance(action_space, spaces.Discrete):
-            if action_space.start != 0:
-                raise UnsupportedSpaceError(
-                    f"Action space {action_space} starts at {action_space.start}; "
-                    "only Discrete spaces that start at 0 are supported. " + SUPPORTED
-                )
-            self.pi = CategoricalActor(
-                obs_in, int(action_space.n), hidden_sizes, activation, one_hot
-            )
-        elif isinstance(action_space, spaces.Box) and len(action_space.shape) == 1:
-            self.pi = GaussianActor(
-                obs_in, int(action_space.shape[0]), hidden_sizes, activation, one_hot
-            )
-        else:
-            raise UnsupportedSpaceError(
-                f"Action space {action_space} is not supported. {SUPPORTED}"
-            )
+        head, act_size = action_output(action_space)
+        actor = CategoricalActor if head == "discrete" else GaussianActor
+        self.pi = actor(obs_in, act_size, hidden_sizes, activation, one_hot)
         self.v = Critic(obs_in, hidden_sizes, activation, one_hot)
 
     def step(self, obs):

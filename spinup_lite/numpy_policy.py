@@ -1,12 +1,17 @@
-"""A numpy snapshot of an actor-critic, for collecting experience quickly.
+"""A numpy copy of an actor-critic, for acting quickly, and for acting without torch.
 
 During an epoch the policy is fixed, and each environment step needs one
 forward pass on one observation. For a network this small, torch spends
 most of its time on per-call overhead (tens of microseconds a step); the same
 maths in numpy takes a few. So the rollout copies the weights once per epoch
-and acts with this class. The samples come from the same distributions as
-``ac.pi``, and ``tests/test_actor_critic.py`` checks that the log-probs and
-values agree with the torch networks.
+and acts with :class:`NumpyActorCritic`. The samples come from the same
+distributions as ``ac.pi``, and ``tests/test_actor_critic.py`` checks that the
+log-probs and values agree with the torch networks.
+
+The grader plays the policies a training run saved with :class:`NumpyActor`,
+in its own process, which never imports torch: :func:`actor_shapes` says which
+arrays a saved actor must hold (the names and shapes of
+``ac.pi.state_dict()``), and :meth:`NumpyActor.from_arrays` rebuilds it from them.
 """
 
 from __future__ import annotations
@@ -14,26 +19,65 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from torch import nn
 
-from .actor_critic import MLP, CategoricalActor, GaussianActor, MLPActorCritic
+from .spaces import action_output, observation_input
 
-_ACTIVATIONS = {
-    nn.Tanh: np.tanh,
-    nn.ReLU: lambda x: np.maximum(x, 0.0),
-    nn.ELU: lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0))),
+ACTIVATIONS = {
+    "tanh": np.tanh,
+    "relu": lambda x: np.maximum(x, 0.0),
+    "elu": lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0))),
 }
 _LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
+_NETS = {"discrete": "logits_net", "box": "mu_net"}  # the actor's network, by action head
+
+
+def actor_shapes(observation_space, action_space, hidden_sizes) -> dict[str, tuple[int, ...]]:
+    """The actor's parameters, by the names ``MLPActorCritic(...).pi.state_dict()`` gives them,
+    with their shapes (a Linear layer's weight is ``[out, in]``)."""
+    obs_in, _ = observation_input(observation_space)
+    head, act_size = action_output(action_space)
+    sizes = [obs_in, *map(int, hidden_sizes), act_size]
+    shapes = {"log_std": (act_size,)} if head == "box" else {}
+    for i, (n_in, n_out) in enumerate(zip(sizes[:-1], sizes[1:])):
+        shapes[f"{_NETS[head]}.layers.{i}.weight"] = (n_out, n_in)
+        shapes[f"{_NETS[head]}.layers.{i}.bias"] = (n_out,)
+    return shapes
 
 
 class NumpyMLP:
-    """The forward pass of an :class:`~spinup_lite.actor_critic.MLP` for one input."""
+    """The forward pass of an :class:`~spinup_lite.actor_critic.MLP` for one input.
 
-    def __init__(self, mlp: MLP):
-        self.weights = [layer.weight.detach().numpy().T.copy() for layer in mlp.layers]
-        self.biases = [layer.bias.detach().numpy().copy() for layer in mlp.layers]
-        self.activation = _ACTIVATIONS[type(mlp.activation)]
-        self.one_hot = mlp.one_hot
+    ``weights[i]`` is layer i's weight as ``[in, out]`` (the transpose of torch's).
+    """
+
+    def __init__(self, weights, biases, activation: str, one_hot: int | None):
+        self.weights, self.biases = weights, biases
+        self.activation = ACTIVATIONS[activation]
+        self.one_hot = one_hot
+
+    @classmethod
+    def from_module(cls, mlp) -> NumpyMLP:
+        """A copy of the torch ``mlp``'s current weights."""
+        return cls(
+            [layer.weight.detach().numpy().T.copy() for layer in mlp.layers],
+            [layer.bias.detach().numpy().copy() for layer in mlp.layers],
+            type(mlp.activation).__name__.lower(),  # nn.Tanh -> "tanh"
+            mlp.one_hot,
+        )
+
+    @classmethod
+    def from_arrays(cls, params: dict, net: str, activation: str, one_hot) -> NumpyMLP:
+        """From ``params``'s arrays ``<net>.layers.<i>.weight`` and ``.bias``, i = 0, 1, ..."""
+        count = sum(
+            1 for name in params if name.startswith(f"{net}.layers.") and name.endswith(".weight")
+        )
+        layers = [f"{net}.layers.{i}" for i in range(count)]
+        return cls(
+            [np.asarray(params[f"{layer}.weight"]).T.copy() for layer in layers],
+            [np.asarray(params[f"{layer}.bias"]).copy() for layer in layers],
+            activation,
+            one_hot,
+        )
 
     def __call__(self, x):
         last = len(self.weights) - 1
@@ -47,22 +91,39 @@ class NumpyMLP:
         return x
 
 
-class NumpyActorCritic:
-    """``step(obs) -> (a, v, logp_a)`` like :meth:`MLPActorCritic.step`, sampling with ``rng``."""
+class NumpyActor:
+    """``act(obs) -> (a, logp_a)`` like the torch actor's sampling, drawing from ``rng``.
 
-    def __init__(self, ac: MLPActorCritic, rng: np.random.Generator):
-        self.rng = rng
-        self.v_net = NumpyMLP(ac.v.v_net)
-        if isinstance(ac.pi, CategoricalActor):
-            self.net = NumpyMLP(ac.pi.logits_net)
+    ``log_std`` is given for a Gaussian actor (Box actions), None for a categorical one.
+    """
+
+    def __init__(self, net: NumpyMLP, log_std, rng: np.random.Generator):
+        self.net, self.rng = net, rng
+        if log_std is None:
             self.sample = self._categorical
-        elif isinstance(ac.pi, GaussianActor):
-            self.net = NumpyMLP(ac.pi.mu_net)
-            self.log_std = ac.pi.log_std.detach().numpy().astype(np.float32)
+        else:
+            self.log_std = np.asarray(log_std, dtype=np.float32)
             self.std = np.exp(self.log_std)
             self.sample = self._gaussian
-        else:
-            raise TypeError(f"no numpy version of {type(ac.pi).__name__}")
+
+    @classmethod
+    def from_module(cls, pi, rng: np.random.Generator) -> NumpyActor:
+        """A copy of the torch actor ``pi`` (``ac.pi``)."""
+        if hasattr(pi, "logits_net"):
+            return cls(NumpyMLP.from_module(pi.logits_net), None, rng)
+        if hasattr(pi, "mu_net"):
+            return cls(NumpyMLP.from_module(pi.mu_net), pi.log_std.detach().numpy(), rng)
+        raise TypeError(f"no numpy version of {type(pi).__name__}")
+
+    @classmethod
+    def from_arrays(
+        cls, params: dict, observation_space, action_space, activation: str, rng
+    ) -> NumpyActor:
+        """From the actor's parameters as arrays, by name (:func:`actor_shapes`'s)."""
+        _, one_hot = observation_input(observation_space)
+        head, _ = action_output(action_space)
+        net = NumpyMLP.from_arrays(params, _NETS[head], activation, one_hot)
+        return cls(net, params["log_std"] if head == "box" else None, rng)
 
     def _categorical(self, logits):
         # Inverse-CDF sampling in plain Python: for a handful of actions this is
@@ -86,7 +147,18 @@ class NumpyActorCritic:
         logp = np.sum(-0.5 * noise**2 - self.log_std) - _LOG_SQRT_2PI * len(mu)
         return a, logp
 
+    def act(self, obs):
+        return self.sample(self.net(np.asarray(obs, dtype=np.float32)))
+
+
+class NumpyActorCritic:
+    """``step(obs) -> (a, v, logp_a)`` like :meth:`MLPActorCritic.step`, sampling with ``rng``."""
+
+    def __init__(self, ac, rng: np.random.Generator):
+        self.actor = NumpyActor.from_module(ac.pi, rng)
+        self.v_net = NumpyMLP.from_module(ac.v.v_net)
+
     def step(self, obs):
         obs = np.asarray(obs, dtype=np.float32)
-        a, logp = self.sample(self.net(obs))
+        a, logp = self.actor.sample(self.actor.net(obs))
         return a, float(self.v_net(obs)[0]), float(logp)

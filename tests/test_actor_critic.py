@@ -6,7 +6,7 @@ from gymnasium import spaces
 from torch.distributions import Categorical, Normal
 
 from spinup_lite.actor_critic import MLPActorCritic, UnsupportedSpaceError
-from spinup_lite.numpy_policy import NumpyActorCritic
+from spinup_lite.numpy_policy import NumpyActor, NumpyActorCritic, actor_shapes
 
 BOX4 = spaces.Box(-1, 1, (4,), np.float32)
 
@@ -111,6 +111,33 @@ def test_numpy_policy_matches_the_torch_networks(obs_space, act_space, activatio
         assert v == pytest.approx(ref_v.item(), abs=1e-5)
     if isinstance(act_space, spaces.Discrete):
         assert len(set(actions)) > 1  # it samples, rather than always taking the argmax
+
+
+@pytest.mark.parametrize(
+    "obs_space, act_space",
+    [
+        (BOX4, spaces.Discrete(3)),
+        (BOX4, spaces.Box(-1, 1, (2,), np.float32)),
+        (spaces.Discrete(7), spaces.Discrete(2)),
+    ],
+)
+def test_the_numpy_actor_rebuilt_from_arrays_is_the_torch_actor(obs_space, act_space):
+    # The grader's process rebuilds saved actors this way, without torch.
+    torch.manual_seed(2)
+    ac = MLPActorCritic(obs_space, act_space, hidden_sizes=(16, 8))
+    state = {k: v.numpy() for k, v in ac.pi.state_dict().items()}
+    assert actor_shapes(obs_space, act_space, (16, 8)) == {
+        k: tuple(v.shape) for k, v in state.items()
+    }
+    rebuilt = NumpyActor.from_arrays(state, obs_space, act_space, "tanh", np.random.default_rng(3))
+    copied = NumpyActorCritic(ac, np.random.default_rng(3))
+    obs_space.seed(0)
+    for _ in range(20):
+        obs = obs_space.sample()
+        a, logp = rebuilt.act(obs)
+        a_ref, _, logp_ref = copied.step(obs)
+        np.testing.assert_array_equal(a, a_ref)
+        assert logp == pytest.approx(logp_ref, abs=1e-6)
 
 
 def test_numpy_policy_samples_from_the_policy_distribution():

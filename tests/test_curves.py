@@ -2,10 +2,11 @@
 
 import json
 import math
+import time
 
 import pytest
 
-from grader import curves
+from grader import curves, evaluate
 from grader.curves import BANDS, CURVE_CHECKS, CURVE_POINTS, ENVS, SEEDS, judge, train_all
 from grader.grade import LABS, grade, summary
 from grader.implementations import materialise
@@ -28,6 +29,7 @@ def test_the_band_was_made_with_the_current_settings():
         for env_id in ENVS:
             band = bands["labs"][lab][env_id]
             assert band["settings"] == curves.settings(lab, env_id)
+            assert band["evaluation"] == curves.evaluation(lab, env_id)
             assert band["threshold"] == pytest.approx(curves.threshold(band["stats"]))
 
 
@@ -51,7 +53,7 @@ BAND = {"mean": 300.0, "sd": 30.0, "stats": [300.0] * 20, "threshold": 250.0}
 
 
 def fake_runs(*scores, epochs=20):
-    return [{"returns": [s] * epochs, "seconds": 1.0} for s in scores]
+    return [{"returns": [500.0] * epochs, "seconds": 1.0, "score": s} for s in scores]
 
 
 def test_judge_averages_the_seeds_against_the_threshold():
@@ -61,9 +63,18 @@ def test_judge_averages_the_seeds_against_the_threshold():
     assert not passed and "learns more slowly" in message
 
 
+def test_the_score_is_what_the_grader_measured_not_what_the_run_reported():
+    # fake_runs report AverageEpRet 500 every epoch; the evaluated scores decide.
+    passed, message = judge("ppo", "CartPole-v1", fake_runs(100, 120, 110), BAND)
+    assert not passed and "110.0" in message and "AverageEpRet was 500.0" in message
+
+
 def test_epochs_without_a_finished_episode_are_skipped_and_all_nan_fails():
     assert curves.learning_score([math.nan, 10.0, 20.0]) == 15.0
-    passed, _ = judge("ppo", "CartPole-v1", [{"returns": [math.nan] * 20}] * 3, BAND)
+    assert evaluate.run_score([[10.0, 20.0], [30.0, 40.0]]) == 25.0
+    assert evaluate.run_score([[math.nan, 10.0]]) == -math.inf
+    runs = [{"returns": [math.nan] * 20, "score": -math.inf}] * 3
+    passed, _ = judge("ppo", "CartPole-v1", runs, BAND)
     assert not passed
 
 
@@ -97,14 +108,56 @@ def hanging_ppo(tmp_path):
 def test_a_hanging_update_is_stopped_and_skips_the_rest_of_its_lab(tmp_path):
     path = hanging_ppo(tmp_path)
     jobs = [
-        dict(curves.make_job("ppo", path, env_id, seed), limit_s=8)
+        dict(curves.make_job("ppo", path, env_id, seed), limit_s=8, batch=env_id)
         for env_id in ("CartPole-v1", "Pendulum-v1")
         for seed in SEEDS
     ]
+    start = time.monotonic()
     results = train_all(jobs, procs=2)
+    # One limit per process, not one per seed: the batch's other seeds never start.
+    assert time.monotonic() - start < 8 * 2 + 10
     assert "took longer than 8 s" in results[0]["error"]
+    assert "took longer than 8 s" in results[len(SEEDS)]["error"]
     assert all("error" in r for r in results)
-    assert any(r.get("skipped") for r in results[2:])
+    assert all(r.get("skipped") for i, r in enumerate(results) if i % len(SEEDS))
+
+
+def short(job, epochs=3):
+    return dict(
+        job,
+        settings={**job["settings"], "epochs": epochs},
+        evaluation={**job["evaluation"], "epochs": [epochs - 1]},
+    )
+
+
+def test_seeds_trained_in_one_process_give_what_separate_processes_give():
+    path = ROOT / "solutions" / "vpg.py"
+    batched = [
+        short(dict(curves.make_job("vpg", path, "CartPole-v1", seed), batch="b")) for seed in SEEDS
+    ]
+    alone = short(curves.make_job("vpg", path, "CartPole-v1", SEEDS[-1]))
+    results = train_all([*batched, alone], procs=2)
+    assert results[-2]["returns"] == results[-1]["returns"]
+    assert results[-2]["evaluated"] == results[-1]["evaluated"]
+    assert results[0]["returns"] != results[-1]["returns"]  # the seeds differ
+
+
+def test_a_crash_in_a_later_seed_keeps_the_earlier_result_and_skips_the_rest(tmp_path):
+    # The file is imported afresh for every run: the second import raises.
+    flag = tmp_path / "imported_once"
+    source = (ROOT / "solutions" / "vpg.py").read_text()
+    (tmp_path / "vpg.py").write_text(
+        f"import pathlib\n_flag = pathlib.Path({str(flag)!r})\n"
+        "if _flag.exists():\n    raise RuntimeError('second run')\n_flag.touch()\n" + source
+    )
+    jobs = [
+        short(dict(curves.make_job("vpg", tmp_path / "vpg.py", "CartPole-v1", seed), batch="b"))
+        for seed in SEEDS
+    ]
+    first, second, third = train_all(jobs)
+    assert "score" in first
+    assert "RuntimeError: second run" in second["error"]
+    assert third["skipped"] and f"seed {SEEDS[1]} failed already" in third["error"]
 
 
 @pytest.mark.parametrize("name", ["ppo_no_minus", "vpg_no_minus"])
@@ -141,16 +194,22 @@ def test_the_committed_reference_runs_are_what_the_reference_trains(lab, tmp_pat
     from grader.make_results import run_dir
     from spinup_lite.plot import read_progress
 
-    epochs = 4
     job = dict(
         curves.make_job(lab, ROOT / "solutions" / f"{lab}.py", "CartPole-v1", 0),
         output_dir=str(tmp_path),
     )
-    job["settings"] = {**job["settings"], "epochs": epochs}
+    # Up to the first snapshot: the run's table, and what the grader measures playing it.
+    first = job["evaluation"]["epochs"][0]
+    job["settings"] = {**job["settings"], "epochs": first + 1}
+    job["evaluation"] = {**job["evaluation"], "epochs": [first]}
     (result,) = train_all([job])
     committed = read_progress(run_dir("CartPole-v1", lab, 0) / "progress.txt")
     # progress.txt keeps 6 significant digits.
-    assert result["returns"] == pytest.approx(list(committed["AverageEpRet"][:epochs]), rel=1e-5)
+    assert result["returns"] == pytest.approx(
+        list(committed["AverageEpRet"][: first + 1]), rel=1e-5
+    )
+    evaluated = json.loads((run_dir("CartPole-v1", lab, 0) / "evaluation.json").read_text())
+    assert result["evaluated"][0] == pytest.approx(evaluated["evaluated"][0])
 
 
 def test_the_results_readmes_are_what_their_commands_write():

@@ -7,7 +7,6 @@ add a lab" in README.md: its declaration goes in ``spinup_lite/algos/<name>.py``
 
 from . import ppo, ppo_kl, vpg
 from .lab import Lab, UnknownLabError
-from .loop import train
 
 LABS: dict[str, Lab] = {lab.name: lab for lab in (ppo.LAB, vpg.LAB, ppo_kl.LAB)}
 
@@ -20,6 +19,15 @@ def get_lab(name: str) -> Lab:
         raise UnknownLabError(
             f"unknown lab {name!r}; the labs are {', '.join(sorted(LABS))}"
         ) from None
+
+
+def __getattr__(name: str):
+    # The loop (and torch with it) is imported on first use: the registry alone needs neither.
+    if name == "train":
+        from .loop import train
+
+        return train
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 __all__ = ["LABS", "Lab", "UnknownLabError", "get_lab", "train"]

@@ -23,9 +23,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from types import SimpleNamespace
+from typing import TYPE_CHECKING
 
-import torch
-from torch.optim import Adam
+if TYPE_CHECKING:
+    import torch
+
+# torch is imported where a network is trained, not here: reading the registry (as the
+# grader's own process does, to size its checks) needs no torch.
 
 
 @dataclass(frozen=True)
@@ -48,8 +52,15 @@ LOOP_SETTINGS = {
     "max_ep_len": Setting(1000, "episodes are cut (and bootstrapped from V) after this many steps"),
 }
 
+
+def _adam(params, lr):
+    from torch.optim import Adam
+
+    return Adam(params, lr=lr, fused=True)
+
+
 # The actor-critic's optimisers: the same in training and in grading.
-OPTIMIZERS = {"adam": lambda params, lr: Adam(params, lr=lr, fused=True)}
+OPTIMIZERS = {"adam": _adam}
 
 
 @dataclass(frozen=True)
@@ -119,6 +130,8 @@ def old_policy(ac, data: dict) -> torch.distributions.Distribution:
 
     Its batch shape is ``[N]`` (Categorical) or ``[N, act_dim]`` (Normal).
     """
+    import torch
+
     with torch.no_grad():
         return ac.pi.distribution(data["obs"])
 

@@ -22,6 +22,7 @@ def train(
     seed: int = 0,
     output_dir: str | None = None,
     quiet: bool = False,
+    on_epoch=None,
     **settings,
 ) -> list[dict]:
     """Train ``lab`` with the student's ``impl``; returns the logged rows, one per epoch.
@@ -34,6 +35,8 @@ def train(
         seed: seeds torch, numpy, the env's reset and its action space.
         output_dir: where progress.txt, config.json and model.pt go (None: nowhere).
         quiet: don't print the epoch table.
+        on_epoch: if given, called as ``on_epoch(epoch, ac)`` after each epoch's update
+            (the grader saves snapshots of the policy with it).
         settings: the lab's settings (``lab.all_settings()``); the rest keep their defaults.
     """
     settings = lab.resolve(settings)
@@ -63,6 +66,8 @@ def train(
             ctx.pi_old = old_policy(run.ac, data)
             lab.update(impl, data, ctx)
             end_epoch(run, epoch, lab.columns, measured)
+            if on_epoch is not None:
+                on_epoch(epoch, run.ac)
     finally:
         close_run(run)
     return run.history
