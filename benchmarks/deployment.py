@@ -1,6 +1,6 @@
 """Grading a class: one submission on one core, the worst hang, and many submissions over MPI.
 
-    python benchmarks/deployment.py                      # everything (about 12 minutes here)
+    python benchmarks/deployment.py                      # everything (about 7 minutes here)
     python benchmarks/deployment.py --part hang          # one part: one_core, hang, gradebook
 
 Prints, beside Gradescope's default limits (1/2 vCPU, 768 MB, 10 minutes):

@@ -91,7 +91,11 @@ def train(labs, envs, fresh: int) -> None:
         # process costs about 2 s to start); the sort is stable, so they stay together.
         for job in jobs:
             job["batch"] = f"{job['impl']} {job['env_id']}"
-        jobs = curves.longest_first(jobs)
+        # The reference's runs first (the false-failure rates are what the band stands on),
+        # each group's slowest envs first.
+        jobs = [j for j in curves.longest_first(jobs) if j["impl"] == "reference"] + [
+            j for j in curves.longest_first(jobs) if j["impl"] != "reference"
+        ]
         print(f"{len(jobs)} runs to do", flush=True)
         with open(RUNS, "a") as log:
 
