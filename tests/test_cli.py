@@ -142,13 +142,20 @@ def test_hidden_sizes_in_both_spellings(workdir):
         assert ckpt["ac_kwargs"]["hidden_sizes"] == [16, 8]
 
 
+def _default_ctrl_c():
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
 @pytest.mark.parametrize("cpu", [1, pytest.param(2, marks=pytest.mark.mpi)])
 def test_ctrl_c_keeps_progress_and_the_latest_model(workdir, cpu):
     cmd = [sys.executable, str(TRAIN), "--env", "CartPole-v1", "--algo", "ppo",
            "--exp_name", "cc", "--impl", "solutions", "--steps_per_epoch", "400",
            "--epochs", "10000", "--train_pi_iters", "5", "--train_v_iters", "5",
            "--cpu", str(cpu)]  # fmt: skip
-    # A session of its own, so that the Ctrl-C reaches every process, as from a terminal.
+    # A session of its own, so that the Ctrl-C reaches every process, as from a terminal;
+    # and Ctrl-C's default action, as a shell gives it (a pytest-xdist worker may ignore
+    # or block SIGINT, and a child inherits both).
     proc = subprocess.Popen(
         cmd,
         cwd=workdir,
@@ -157,6 +164,7 @@ def test_ctrl_c_keeps_progress_and_the_latest_model(workdir, cpu):
         stderr=subprocess.PIPE,
         text=True,
         start_new_session=True,
+        preexec_fn=_default_ctrl_c,
     )
     progress = workdir / "data" / "cc" / "cc_s0" / "progress.txt"
     try:
