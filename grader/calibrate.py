@@ -92,10 +92,8 @@ def train(labs, envs, fresh: int) -> None:
         for job in jobs:
             job["batch"] = f"{job['impl']} {job['env_id']}"
         # The reference's runs first (the false-failure rates are what the band stands on),
-        # each group's slowest envs first.
-        jobs = [j for j in curves.longest_first(jobs) if j["impl"] == "reference"] + [
-            j for j in curves.longest_first(jobs) if j["impl"] != "reference"
-        ]
+        # each group's slowest envs first (both sorts are stable).
+        jobs = sorted(curves.longest_first(jobs), key=lambda j: j["impl"] != "reference")
         print(f"{len(jobs)} runs to do", flush=True)
         with open(RUNS, "a") as log:
 

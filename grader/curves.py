@@ -37,9 +37,8 @@ BANDS = ROOT / "results" / "bands.json"
 CURVE_POINTS = 30  # per lab; the numbers checks carry the other 70
 
 SEEDS = (1000, 1001, 1002)  # the grading seeds: the same for every student
-BAND_SEEDS = tuple(
-    range(30)
-)  # the reference runs in results/ (20 underestimated LunarLander's spread)
+# The reference runs in results/ (20 seeds underestimated LunarLander's spread).
+BAND_SEEDS = tuple(range(30))
 Z = 3.0
 
 # Per env: its points, the wall-clock limit of one run, the settings every lab trains
@@ -222,20 +221,17 @@ class _Worker:
 
     def __init__(self, jobs: list[dict], idx: list[int], tmp: Path, concurrent: int):
         self.jobs, self.idx = jobs, idx
-        self.files = [
-            {"result": tmp / f"{i}.result.json", "snapshots": str(tmp / f"{i}.snapshot")}
-            for i in idx
-        ]
-        batch = [
+        # Each job as the process gets it: where its result and its snapshots go.
+        self.batch = [
             {
                 **jobs[i],
-                "result_file": str(f["result"]),
-                "evaluation": {**jobs[i]["evaluation"], "prefix": f["snapshots"]},
+                "result_file": str(tmp / f"{i}.result.json"),
+                "evaluation": {**jobs[i]["evaluation"], "prefix": str(tmp / f"{i}.snapshot")},
             }
-            for i, f in zip(idx, self.files)
+            for i in idx
         ]
         job_file = tmp / f"{idx[0]}.jobs.json"
-        job_file.write_text(json.dumps(batch))
+        job_file.write_text(json.dumps(self.batch))
         self.log = tmp / f"{idx[0]}.log"
         self.proc = spawn("grader.train_worker", [job_file], self.log, concurrent)
         self.k = 0  # the job it is running now
@@ -266,10 +262,9 @@ class _Worker:
         """The jobs whose result file is there (each written whole, with os.replace). After
         one that failed, the process runs no more: the rest are reported as not started."""
         ended = []
-        while self.k < len(self.idx) and self.files[self.k]["result"].exists():
-            i = self.idx[self.k]
-            result = _result(self.jobs[i], self.files[self.k]["result"])
-            result = _evaluated(self.jobs[i], result, self.files[self.k])
+        while self.k < len(self.idx) and Path(self.batch[self.k]["result_file"]).exists():
+            i, job = self.idx[self.k], self.batch[self.k]
+            result = _evaluated(job, _result(job, Path(job["result_file"])))
             ended.append((i, result, False))
             self.k += 1
             if "error" in result:
@@ -320,13 +315,12 @@ def _result(job: dict, result_file: Path) -> dict:
     return out
 
 
-def _evaluated(job: dict, result: dict, files: dict) -> dict:
+def _evaluated(job: dict, result: dict) -> dict:
     """``result`` with what the grader measures by playing the run's saved policies."""
     if "error" in result:
         return result
-    spec = {**job["evaluation"], "prefix": files["snapshots"]}
     try:
-        evaluated = evaluate.evaluate_run({**job, "evaluation": spec})
+        evaluated = evaluate.evaluate_run(job)
     except evaluate.BadSnapshotError as exc:
         return {"error": f"{job['env_id']}, seed {job['seed']}: the policy saved {exc}"}
     return {**result, "evaluated": evaluated, "score": evaluate.run_score(evaluated)}

@@ -5,7 +5,7 @@
 JOBS_JSON holds a list of jobs, each with ``lab``, ``path`` (the student's
 file), ``env_id``, ``seed``, ``settings`` (the lab's settings, as
 :func:`spinup_lite.algos.train` takes them), ``evaluation`` (after which
-``epochs`` to save the actor, at ``prefix<epoch>.pt``: the grader plays those
+``epochs`` to save the actor, at ``prefix<epoch>.npz``: the grader plays those
 policies itself, grader/evaluate.py), ``output_dir`` (where progress.txt goes,
 or null) and ``result_file``. Each result file receives
 ``{"returns": [AverageEpRet of each epoch], "seconds": ...}`` or
