@@ -21,8 +21,7 @@ from pathlib import Path
 from .curves import describe
 from .grade import DEFAULT_LABS, LABS, grade, table, write_reports
 from .limits import MIN_WORKER_MB
-from .notebook import FILENAME as NOTEBOOK_FILE
-from .notebook import LAB as NOTEBOOK
+from .notebook import NOTEBOOKS
 from .sandbox import SANDBOX
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -85,15 +84,17 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--submission",
         help="folder (or .zip) holding the lab files, e.g. ppo.py (default labs/), "
-        f"or {NOTEBOOK_FILE} with --lab {NOTEBOOK} (default notebooks/)",
+        "or the notebook with --lab "
+        + ", --lab ".join(f"{lab} ({nb.filename})" for lab, nb in NOTEBOOKS.items())
+        + " (default notebooks/)",
     )
     parser.add_argument("--only", choices=["numbers", "curves"], help="run part of the checks")
     parser.add_argument(
         "--lab",
-        choices=[*LABS, NOTEBOOK],
+        choices=[*LABS, *NOTEBOOKS],
         action="append",
         help=f"grade this lab (repeat for several; default: {', '.join(DEFAULT_LABS)}), or "
-        f"notebook 1 ({NOTEBOOK})",
+        f"a lecture notebook ({', '.join(NOTEBOOKS)})",
     )
     parser.add_argument(
         "--out", default=str(DEFAULT_OUT), help="where to write results.json (and its summary)"
@@ -106,7 +107,7 @@ def main(argv=None) -> int:
         parser.error(str(exc))  # exit 2, with the usage
 
     labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
-    default = ROOT / ("notebooks" if labs == [NOTEBOOK] else "labs")
+    default = ROOT / ("notebooks" if set(labs) <= set(NOTEBOOKS) else "labs")
     path = Path(args.submission) if args.submission else default
     if not path.exists():
         print(f"error: submission {path} does not exist", file=sys.stderr)

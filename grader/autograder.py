@@ -34,6 +34,7 @@ import tempfile
 from pathlib import Path
 
 from .grade import DEFAULT_LABS, grade, write_reports
+from .notebook import NOTEBOOKS
 from .sandbox import SANDBOX
 
 SOURCE = Path(__file__).resolve().parents[1]
@@ -42,7 +43,7 @@ STUDENT = "spinup-student"
 SECRETS = (
     "grader/data/expected.json",
     "grader/data/mistakes.json",
-    "grader/data/notebook1.json",
+    *(f"grader/data/{lab}.json" for lab in NOTEBOOKS),
 )
 CONFIG = SOURCE / "autograder.json"
 

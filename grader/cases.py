@@ -35,16 +35,29 @@ def build_ac(case: dict, weights: str = "state_dict") -> MLPActorCritic:
     return ac
 
 
-def _case(obs_space, act_space, seed: int, log_ratio=None, adv_sign: float | None = None):
+def _case(
+    obs_space,
+    act_space,
+    seed: int,
+    log_ratio=None,
+    adv_sign: float | None = None,
+    confidence: float = 1.0,
+):
     """A batch from the frozen network ``seed``.
 
     ``log_ratio``: None draws logp_old around the current logp (some ratios
     clipped, most not); a number sets log(ratio) = log_ratio everywhere (0: every
     ratio is exactly 1). ``adv_sign`` makes every advantage positive or negative.
+    ``confidence`` scales a Discrete actor's last layer: above 1, a policy surer of
+    its actions, whose KL grows faster than its quadratic model.
     """
     gen = torch.Generator().manual_seed(seed)
     torch.manual_seed(seed)
     ac = MLPActorCritic(obs_space, act_space, (16, 16))
+    if confidence != 1.0:
+        with torch.no_grad():
+            ac.pi.logits_net.layers[-1].weight.mul_(confidence)
+            ac.pi.logits_net.layers[-1].bias.mul_(confidence)
     obs = torch.randn(N, obs_space.shape[0], generator=gen)
     with torch.no_grad():
         pi, _ = ac.pi(obs)
@@ -105,8 +118,18 @@ def _kl_case(obs_space, act_space, seed: int, scale: float = 0.15):
     }
 
 
+def _spd_system(n: int, seed: int, condition: float = 30.0) -> dict:
+    """A symmetric positive-definite system ``{"A": [n, n], "b": [n]}`` (float32) whose
+    eigenvalues are spread evenly from 1 to ``condition``, for conjugate gradient."""
+    gen = torch.Generator().manual_seed(seed)
+    q, _ = torch.linalg.qr(torch.randn(n, n, generator=gen, dtype=torch.float64))
+    a = q @ torch.diag(torch.linspace(1.0, condition, n, dtype=torch.float64)) @ q.T
+    a = (a + a.T) / 2
+    return {"A": a.float().contiguous(), "b": torch.randn(n, generator=gen).contiguous()}
+
+
 def build_cases() -> dict[str, dict]:
-    """Every frozen batch, by name."""
+    """Every frozen batch, by name (and the linear systems that conjugate gradient solves)."""
     return {
         "discrete": _case(*DISCRETE, seed=1),
         "box": _case(*BOX, seed=2),
@@ -117,4 +140,7 @@ def build_cases() -> dict[str, dict]:
         "below_neg": _case(*BOX, seed=7, log_ratio=-0.7, adv_sign=-1.0),
         "kl_discrete": _kl_case(*DISCRETE, seed=8, scale=0.5),
         "kl_box": _kl_case(*BOX, seed=9, scale=0.1),
+        "confident": _case(*DISCRETE, seed=3, log_ratio=0.0, confidence=5.0),
+        "spd8": _spd_system(8, seed=10),
+        "spd20": _spd_system(20, seed=11),
     }

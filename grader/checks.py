@@ -141,6 +141,45 @@ def judge_gradients(fn):
     return judge
 
 
+def judge_vector(fn, rtol=1e-3, atol=1e-5):
+    """A [P] vector the student's ``fn`` returned (a Fisher-vector product, a CG solution)
+    matches the reference's. The tolerance allows float32 sums taken in another order."""
+
+    @per_task(f"{fn} on task {{tid}}", "matches the reference")
+    def judge(tid, out, want):
+        got, want = out["vector"], want["vector"]
+        if isinstance(got, str):
+            return f"{fn} returned a vector that is {got} (task {tid})."
+        if not close(got, want, rtol=rtol, atol=atol):
+            worst = float(np.max(np.abs(np.asarray(got) - np.asarray(want))))
+            return (
+                f"{fn} returned a vector that differs from the reference on task {tid} "
+                f"(largest difference {worst:.3g}; its first entries {fmt_list(got)}, "
+                f"expected {fmt_list(want)})."
+            )
+        return None
+
+    return judge
+
+
+def fmt_list(values, n: int = 3) -> str:
+    return "[" + ", ".join(f"{v:.4g}" for v in values[:n]) + (", ...]" if len(values) > n else "]")
+
+
+def judge_both(*judges):
+    """A judge that passes when every one of ``judges`` does; the first failure otherwise."""
+
+    def judge(results, expected, check):
+        result = None
+        for one in judges:
+            result = one(results, expected, check)
+            if not result.passed:
+                return result
+        return result
+
+    return judge
+
+
 def judge_graph(fn, own, other):
     @per_task(f"{fn} on batch {{tid}}", f"a scalar tensor with gradient to the {own} only")
     def judge(tid, out, want):

@@ -16,10 +16,13 @@ def pytest_addoption(parser):
 def pytest_generate_tests(metafunc):
     if "check" in metafunc.fixturenames:
         from grader.grade import CHECKS, CURVE_CHECKS
-        from grader.notebook import FILENAME, NOTEBOOK_CHECKS
+        from grader.notebook import NOTEBOOKS
 
         folder = Path(metafunc.config.getoption("--submission"))
-        checks = CHECKS + CURVE_CHECKS + (NOTEBOOK_CHECKS if (folder / FILENAME).is_file() else [])
+        checks = CHECKS + CURVE_CHECKS
+        for notebook in NOTEBOOKS.values():
+            if (folder / notebook.filename).is_file():
+                checks += notebook.checks
         metafunc.parametrize("check", checks, ids=[c.name for c in checks])
 
 

@@ -12,8 +12,7 @@ from spinup_lite.algos import LABS as REGISTERED
 from .checks import Check, Result
 from .curves import CURVE_CHECKS, ENVS, SEEDS, grade_curves
 from .labs import CHECKS, TASKS
-from .notebook import LAB as NOTEBOOK
-from .notebook import NOTEBOOK_CHECKS, grade_notebook
+from .notebook import NOTEBOOK_CHECKS, NOTEBOOKS, grade_notebook
 from .sandbox import run_many
 
 DATA = Path(__file__).resolve().parent / "data"  # from python -m grader.make_expected
@@ -95,7 +94,7 @@ def name_the_mistake(check: Check, results: dict, mistakes: dict) -> str:
 def grade(
     folder, labs=DEFAULT_LABS, only: str | None = None, envs=tuple(ENVS), progress=None, say=None
 ) -> list[Graded]:
-    """Grade the submission folder ``folder`` (holding <lab>.py files, or the notebook).
+    """Grade the submission folder ``folder`` (holding <lab>.py files, or notebooks).
 
     ``only`` is None (everything), ``"numbers"`` or ``"curves"``; ``envs``
     limits the curve checks to some envs, ``progress(job, result)`` hears of
@@ -120,13 +119,16 @@ def grade(
         )
         verdicts = grade_curves(folder, code_labs, envs, progress)
         graded += [Graded(c, Result(*verdicts[c.name])) for c in CURVE_CHECKS if c.name in verdicts]
-    if only in (None, "numbers") and NOTEBOOK in labs:
+    for notebook in [NOTEBOOKS[lab] for lab in labs if lab in NOTEBOOKS]:
+        if only not in (None, "numbers"):
+            break
         if HANDOUT.is_file():
             raise ValueError(
-                "notebook 1 is graded by the autograder; its own check cells say right or wrong"
+                f"{notebook.title} is graded by the autograder; its own check cells say "
+                "right or wrong"
             )
-        verdicts = grade_notebook(folder)
-        graded += [Graded(c, Result(*verdicts[c.name])) for c in NOTEBOOK_CHECKS]
+        verdicts = grade_notebook(notebook, folder)
+        graded += [Graded(c, Result(*verdicts[c.name])) for c in notebook.checks]
     return sorted(graded, key=lambda g: labs.index(g.check.lab))
 
 

@@ -7,8 +7,8 @@ grader/data/expected.json (what solutions/ returns on every task, and the
 logged values of the other readings that the docstrings accept, ``READINGS``),
 grader/data/mistakes.json (what each mutant returns on the tasks of the
 visible checks, so that feedback can name the mistake a student's outputs
-match) and grader/data/notebook1.json (the answers of the executed solution
-notebook 1).
+match) and grader/data/<notebook>.json (the answers of each graded notebook's
+executed solution version, grader/notebook.py's NOTEBOOKS).
 All are committed: grading needs neither solutions/ nor this script. Run it after
 changing a case, a task or a reference solution; tests/test_grader.py fails
 while the committed files are out of date.
@@ -122,14 +122,15 @@ def write_readme_table() -> None:
     readme.write_text(f"{head}{BEGIN}\n{checks_table(ALL_CHECKS)}\n{END}{tail}")
 
 
-def notebook_answers() -> dict:
-    """``{answer name: value}`` of the executed solution version of notebook 1."""
-    ran = notebook.run_notebook(ROOT / "notebooks" / "solutions" / notebook.FILENAME)
-    missing = [name for name in notebook.POINTS if ran["answers"].get(name) is None]
+def notebook_answers(graded: notebook.GradedNotebook) -> dict:
+    """``{answer name: value}`` of the executed solution version of a graded notebook."""
+    ran = notebook.run_notebook(ROOT / "notebooks" / "solutions" / graded.filename, graded.points)
+    missing = [name for name in graded.points if ran["answers"].get(name) is None]
     errors = [c["error"] for c in ran["cells"] if c["error"]]
     if errors or ran["stopped"] or missing:
         raise RuntimeError(
-            f"the solution notebook failed: {errors}, {ran['stopped']}, missing {missing}"
+            f"the solution notebook {graded.filename} failed: {errors}, {ran['stopped']}, "
+            f"missing {missing}"
         )
     return ran["answers"]
 
@@ -140,12 +141,13 @@ def main() -> int:
     expected = reference_outputs()
     (DATA / "expected.json").write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
     MISTAKES.write_text(json.dumps(mistake_outputs(), sort_keys=True) + "\n")
-    notebook.EXPECTED.write_text(json.dumps({"answers": notebook_answers()}, indent=1) + "\n")
+    for graded in notebook.NOTEBOOKS.values():
+        answers = notebook_answers(graded)
+        graded.expected.write_text(json.dumps({"answers": answers}, indent=1) + "\n")
     write_readme_table()
-    print(
-        f"wrote {DATA / 'cases.pt'}, {DATA / 'expected.json'}, {MISTAKES}, {notebook.EXPECTED} "
-        "and the table in grader/README.md"
-    )
+    written = [DATA / "cases.pt", DATA / "expected.json", MISTAKES]
+    written += [graded.expected for graded in notebook.NOTEBOOKS.values()]
+    print(f"wrote {', '.join(map(str, written))} and the table in grader/README.md")
     return 0
 
 

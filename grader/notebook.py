@@ -1,11 +1,11 @@
-"""Grading notebook 1 (the one-step actor-critic by hand): its named answers, one check each.
+"""Grading the lecture notebooks' named answers, one check each.
 
-The student's ``actor_critic_by_hand.ipynb`` is executed in a worker process
-(``notebook_worker.py``) with a wall-clock limit; the grader then reads the
-answer variables by name (students copy and delete cells, so positions mean
-nothing) and compares each with the reference's, within ``TOL``. The
-reference's values are in ``data/notebook1.json`` (``python -m grader.make_expected``
-writes them by executing notebooks/solutions/).
+A student's notebook is executed in a worker process (``notebook_worker.py``)
+with a wall-clock limit; the grader then reads the answer variables by name
+(students copy and delete cells, so positions mean nothing) and compares each
+with the reference's, within ``TOL``. The reference's values are in
+``data/<lab>.json`` (``python -m grader.make_expected`` writes them by executing
+notebooks/solutions/). Each graded notebook is declared once, in ``NOTEBOOKS``.
 """
 
 from __future__ import annotations
@@ -13,6 +13,7 @@ from __future__ import annotations
 import json
 import re
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -20,52 +21,101 @@ import numpy as np
 from .checks import Check
 from .sandbox import log_tail, private_dir, spawn, stop
 
-LAB = "notebook1"
-FILENAME = "actor_critic_by_hand.ipynb"
-EXPECTED = Path(__file__).resolve().parent / "data" / "notebook1.json"
+DATA = Path(__file__).resolve().parent / "data"
 TOL = 1e-3
 LIMIT_S = 180
 
-# Points per answer, in the notebook's order: part 1 (action-value critic) carries most.
-POINTS = {
-    "q_s0_a0": 8,
-    "q_s1_a1": 8,
-    "delta": 8,
-    "grad_w0": 8,
-    "grad_w1": 8,
-    "w0_new": 8,
-    "w1_new": 8,
-    "grad_log_pi": 8,
-    "theta_new": 8,  # part 1
-    "v_delta": 6,
-    "w_new": 6,
-    "v_theta_new": 6,  # part 2: the state-value critic
-    "whatif_delta": 5,
-    "whatif_theta_new": 5,  # what if a0 = 1
-}
-assert sum(POINTS.values()) == 100
 
-NOTEBOOK_CHECKS = [
-    Check(
-        f"{LAB}/{name}",
-        LAB,
-        points,
-        "visible",
-        [],
-        f"the notebook's answer {name}, within {TOL:g} of the reference",
-        judge=None,
+@dataclass(frozen=True)
+class GradedNotebook:
+    """One graded notebook: its ``--lab`` name, its file, and the points of each answer
+    (in the notebook's order; its source's solution regions assign these names)."""
+
+    lab: str
+    filename: str
+    title: str
+    points: dict[str, int]
+
+    def __post_init__(self):
+        assert sum(self.points.values()) == 100, self.lab
+
+    @property
+    def expected(self) -> Path:
+        return DATA / f"{self.lab}.json"
+
+    @property
+    def checks(self) -> list[Check]:
+        return [
+            Check(
+                f"{self.lab}/{name}",
+                self.lab,
+                points,
+                "visible",
+                [],
+                f"the notebook's answer {name}, within {TOL:g} of the reference",
+                judge=None,
+            )
+            for name, points in self.points.items()
+        ]
+
+
+NOTEBOOKS = {
+    nb.lab: nb
+    for nb in (
+        GradedNotebook(
+            "notebook1",
+            "actor_critic_by_hand.ipynb",
+            "notebook 1, the one-step actor-critic by hand",
+            {  # part 1 (the action-value critic) carries most
+                "q_s0_a0": 8,
+                "q_s1_a1": 8,
+                "delta": 8,
+                "grad_w0": 8,
+                "grad_w1": 8,
+                "w0_new": 8,
+                "w1_new": 8,
+                "grad_log_pi": 8,
+                "theta_new": 8,
+                "v_delta": 6,  # part 2: the state-value critic
+                "w_new": 6,
+                "v_theta_new": 6,
+                "whatif_delta": 5,  # part 3: what if a0 = 1
+                "whatif_theta_new": 5,
+            },
+        ),
+        GradedNotebook(
+            "notebook_ng",
+            "natural_gradient.ipynb",
+            "the natural-gradient notebook (TRPO's step by hand)",
+            dict.fromkeys(
+                [
+                    "grad_j",
+                    "fisher",
+                    "natural_grad",
+                    "step_size",
+                    "theta_new",
+                    "theta_vanilla",
+                    "kl_new",
+                    "backtracks",
+                    "cg_x1",
+                    "cg_x2",
+                ],
+                10,
+            ),
+        ),
     )
-    for name, points in POINTS.items()
-]
+}
+NOTEBOOK_CHECKS = [check for nb in NOTEBOOKS.values() for check in nb.checks]
 
 
-def run_notebook(path: Path, limit_s: float = LIMIT_S) -> dict:
-    """``{"answers": {...}, "cells": [...], "stopped": ...}`` from executing ``path``
-    (notebook_worker.py says what each holds), whatever happens."""
+def run_notebook(path: Path, names, limit_s: float = LIMIT_S) -> dict:
+    """``{"answers": {...}, "cells": [...], "stopped": ...}`` from executing ``path`` and
+    reading the variables ``names`` (notebook_worker.py says what each holds), whatever
+    happens."""
     with private_dir("grader_nb_") as tmp:
-        names, result = Path(tmp) / "names.json", Path(tmp) / "result.json"
-        names.write_text(json.dumps(list(POINTS)))
-        proc = spawn("grader.notebook_worker", [path, names, result], Path(tmp) / "log.txt")
+        names_file, result = Path(tmp) / "names.json", Path(tmp) / "result.json"
+        names_file.write_text(json.dumps(list(names)))
+        proc = spawn("grader.notebook_worker", [path, names_file, result], Path(tmp) / "log.txt")
         deadline = time.monotonic() + limit_s
         while proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.1)
@@ -111,14 +161,15 @@ def judge(name: str, got, want, ran: dict) -> tuple[bool, str]:
     )
 
 
-def grade_notebook(folder: Path) -> dict[str, tuple[bool, str]]:
-    """``{check name: (passed, message)}`` for every answer of notebook 1 in ``folder``."""
-    path = Path(folder) / FILENAME
+def grade_notebook(notebook: GradedNotebook, folder: Path) -> dict[str, tuple[bool, str]]:
+    """``{check name: (passed, message)}`` for every answer of ``notebook`` in ``folder``."""
+    path = Path(folder) / notebook.filename
     if not path.is_file():
-        return {c.name: (False, f"no {FILENAME} in the submission") for c in NOTEBOOK_CHECKS}
-    expected = json.loads(EXPECTED.read_text())["answers"]
-    ran = run_notebook(path)
+        why = f"no {notebook.filename} in the submission"
+        return {c.name: (False, why) for c in notebook.checks}
+    expected = json.loads(notebook.expected.read_text())["answers"]
+    ran = run_notebook(path, notebook.points)
     return {
-        f"{LAB}/{name}": judge(name, ran["answers"].get(name), expected[name], ran)
-        for name in POINTS
+        f"{notebook.lab}/{name}": judge(name, ran["answers"].get(name), expected[name], ran)
+        for name in notebook.points
     }

@@ -16,7 +16,7 @@
 train.py and test.py, the reference curves, the student versions of the
 notebooks, and the grader with its *visible* checks only (``python -m
 grader`` runs them locally; the hidden checks, their expected values and
-notebook 1's answers stay with the autograder).
+the notebooks' answers stay with the autograder).
 
 Neither holds solutions/, notebooks/solutions/, the notebook sources, the
 grader's self-test (``grader/selftest/``, edits of the solutions) or the tools
@@ -36,6 +36,7 @@ from pathlib import Path
 from .autograder import STUDENT
 from .checks import V, what_checks_read
 from .grade import DEFAULT_LABS, HANDOUT, LABS
+from .notebook import NOTEBOOKS
 
 ROOT = Path(__file__).resolve().parents[1]
 HANDOUT_MARKER = HANDOUT.relative_to(ROOT).as_posix()  # grade.py: visible checks only
@@ -71,7 +72,10 @@ HANDOUT_FILES = (
     "grader/",
 )
 # In the handout, the grader's data holds only what the visible checks need.
-HANDOUT_SECRETS = ("grader/data/notebook1.json", "grader/data/expected.json")
+HANDOUT_SECRETS = (
+    "grader/data/expected.json",
+    *(f"grader/data/{lab}.json" for lab in NOTEBOOKS),
+)
 
 SETUP_SH = f"""#!/usr/bin/env bash
 # Gradescope runs this once, as root, when it builds the autograder image.

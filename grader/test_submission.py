@@ -1,6 +1,6 @@
 """One pytest test per grader check: ``pytest grader --submission DIR``.
 
-The checks of both labs always; notebook 1's too when DIR holds the notebook.
+The checks of every lab always; a lecture notebook's too when DIR holds it.
 """
 
 from grader.grade import public_message

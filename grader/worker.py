@@ -81,6 +81,45 @@ def describe_loss(loss, name: str, ac, own: str) -> dict:
     return out
 
 
+def describe_vector(x, name: str, shape) -> list | str:
+    """The values of a [P] vector a student function returned (a string when not finite)."""
+    if not isinstance(x, _Tensor):
+        raise BadOutputError(f"{name} returned {type(x).__name__}, expected a torch tensor")
+    if tuple(x.shape) != tuple(shape):
+        raise BadOutputError(
+            f"{name} returned a tensor of shape {list(x.shape)}; expected {list(shape)}"
+        )
+    values = x.detach().double().reshape(-1).tolist()
+    if not all(map(_isfinite, values)):
+        return "not finite (NaN or inf)"
+    return values
+
+
+def seeded_vector(size: int, seed: int) -> torch.Tensor:
+    """The vector ``v`` of a Fisher-vector-product task: standard normal, seeded."""
+    return torch.randn(size, generator=torch.Generator().manual_seed(seed))
+
+
+def run_cg(module, system: dict, iters: int) -> dict:
+    """conjugate_gradient on a stored symmetric positive-definite system A x = b."""
+    a, b = system["A"], system["b"]
+
+    def avp(v):
+        if not isinstance(v, _Tensor) or tuple(v.shape) != tuple(b.shape):
+            raise BadOutputError(
+                f"conjugate_gradient called Avp with {type(v).__name__} of shape "
+                f"{list(getattr(v, 'shape', []))}; it takes a [{len(b)}] tensor"
+            )
+        return a @ v
+
+    given = b.clone()
+    x = module.conjugate_gradient(avp, given, iters)
+    return {
+        "vector": describe_vector(x, "conjugate_gradient", b.shape),
+        "data_unchanged": torch.equal(given, b),
+    }
+
+
 def info_floats(info, name: str, keys) -> dict:
     if not isinstance(info, dict):
         raise BadOutputError(f"{name} returned {type(info).__name__} as pi_info, expected a dict")
@@ -96,6 +135,8 @@ def info_floats(info, name: str, keys) -> dict:
 def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
     """The student's raw outputs on one task, called as ``call`` (the lab's grading module) says."""
     case = cases[task["case"]]
+    if task["kind"] == "cg":
+        return run_cg(module, case, task["iters"])
     ac = build_ac(case)
     data = {k: v.clone() for k, v in case["data"].items()}
     # The policy that collected the batch: the case's own old network where it has one
@@ -111,6 +152,13 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
         outputs["info"] = info_floats(result[1], "loss_pi_fn", call["info_keys"])
     elif task["kind"] == "loss_v":
         outputs["loss"] = describe_loss(module.loss_v_fn(data, ac), "loss_v_fn", ac, "v")
+    elif task["kind"] == "kl":
+        outputs["loss"] = describe_loss(module.kl_fn(data, ac, pi_old), "kl_fn", ac, "pi")
+    elif task["kind"] == "fvp":
+        size = sum(p.numel() for p in ac.pi.parameters())
+        v = seeded_vector(size, task["vector_seed"])
+        result = module.fisher_vector_product(data, ac, pi_old, v.clone(), task["damping"])
+        outputs["vector"] = describe_vector(result, "fisher_vector_product", v.shape)
     elif task["kind"] == "update":
         # The optimisers and the call are the training loop's own (spinup_lite.algos).
         declared = get_lab(lab)

@@ -100,8 +100,12 @@ def mpi_sum(x):
 
 
 def mpi_avg(x):
-    """Average of a scalar or array over all processes."""
-    return x if _comm() is None else mpi_sum(x) / num_procs()
+    """Average of a scalar, array or tensor over all processes (a tensor stays a tensor)."""
+    if _comm() is None:
+        return x
+    if isinstance(x, torch.Tensor):
+        return torch.as_tensor(mpi_sum(x.detach().numpy()) / num_procs(), dtype=x.dtype)
+    return mpi_sum(x) / num_procs()
 
 
 def mpi_statistics_scalar(x, with_min_and_max: bool = False):

@@ -150,12 +150,23 @@ def test_either_vpg_logging_convention_scores_full_marks(tmp_path):
 def test_the_committed_cases_are_the_built_ones():
     from grader.cases import build_cases
 
+    def tensors(case, path=()):
+        """Every tensor of a case (its batch, its networks' weights, a stored system), by path."""
+        for key, value in case.items():
+            if isinstance(value, dict):
+                yield from tensors(value, (*path, key))
+            elif isinstance(value, torch.Tensor):
+                yield (*path, key), value
+
     committed = torch.load(ROOT / "grader" / "data" / "cases.pt", weights_only=True)
     built = build_cases()
     assert committed.keys() == built.keys()
     for name in built:
-        for key, tensor in built[name]["data"].items():
-            torch.testing.assert_close(committed[name]["data"][key], tensor)
+        want = dict(tensors(built[name]))
+        got = dict(tensors(committed[name]))
+        assert got.keys() == want.keys() and want, name
+        for path, tensor in want.items():
+            torch.testing.assert_close(got[path], tensor, msg=f"{name} {path}")
 
 
 # -- isolation: nothing in a student file stops the grader ---------------------------------

@@ -1,4 +1,4 @@
-"""Grading notebook 1: answers are read by name, each scored on its own, and nothing stops it."""
+"""Grading the notebooks: answers are read by name, each scored on its own, nothing stops it."""
 
 import json
 import re
@@ -9,10 +9,16 @@ import pytest
 
 from grader import notebook
 from grader.grade import grade, summary
+from grader.notebook import NOTEBOOKS
 
 from .helpers import ROOT, run_script
 
-SOLUTION = ROOT / "notebooks" / "solutions" / notebook.FILENAME
+NB1 = NOTEBOOKS["notebook1"]
+SOLUTION = ROOT / "notebooks" / "solutions" / NB1.filename
+
+
+def solution_of(graded):
+    return ROOT / "notebooks" / "solutions" / graded.filename
 
 
 def edited(tmp_path, replace: dict, reverse=False):
@@ -21,19 +27,53 @@ def edited(tmp_path, replace: dict, reverse=False):
     for cell in nb.cells:
         for old, new in replace.items():
             cell.source = cell.source.replace(old, new)
-    (tmp_path / notebook.FILENAME).write_text(nbformat.writes(nb))
+    (tmp_path / NB1.filename).write_text(nbformat.writes(nb))
     return tmp_path
 
 
-def test_the_solution_notebook_scores_every_point():
-    graded = grade(SOLUTION.parent, labs=[notebook.LAB])
+@pytest.mark.parametrize("lab", NOTEBOOKS)
+def test_the_solution_notebook_scores_every_point(lab):
+    graded = grade(solution_of(NOTEBOOKS[lab]).parent, labs=[lab])
     assert [g.check.name for g in graded if not g.result.passed] == []
     assert summary(graded)["score"] == 100
+    assert len(graded) == len(NOTEBOOKS[lab].points)
 
 
-def test_the_student_notebook_scores_zero_and_says_what_is_unanswered():
-    graded = grade(ROOT / "notebooks", labs=[notebook.LAB])
-    assert all(not g.result.passed and "not answered" in g.result.message for g in graded)
+@pytest.mark.parametrize("lab", NOTEBOOKS)
+def test_the_student_notebook_scores_zero_and_says_what_is_unanswered(lab):
+    graded = grade(ROOT / "notebooks", labs=[lab])
+    assert graded and all(
+        not g.result.passed and "not answered" in g.result.message for g in graded
+    )
+
+
+def test_two_notebooks_grade_side_by_side_and_a_missing_one_scores_zero(tmp_path):
+    ng = NOTEBOOKS["notebook_ng"]
+    (tmp_path / ng.filename).write_text(solution_of(ng).read_text())
+    graded = grade(tmp_path, labs=["notebook1", "notebook_ng"])
+    by_lab = {
+        lab: [g for g in graded if g.check.lab == lab] for lab in ("notebook1", "notebook_ng")
+    }
+    assert all(g.result.passed for g in by_lab["notebook_ng"])
+    assert by_lab["notebook1"] and all(
+        g.result.message == f"no {NB1.filename} in the submission" for g in by_lab["notebook1"]
+    )
+
+
+def test_a_wrong_natural_gradient_costs_its_own_points_and_not_the_answer(tmp_path):
+    ng = NOTEBOOKS["notebook_ng"]
+    nb = nbformat.read(solution_of(ng), as_version=4)
+    for cell in nb.cells:  # F @ g instead of F⁻¹g, and no square root in the step
+        cell.source = cell.source.replace(
+            "np.linalg.solve(fisher, grad_j)", "fisher @ grad_j"
+        ).replace("np.sqrt(2 * delta / (natural_grad", "(2 * delta / (natural_grad")
+    (tmp_path / ng.filename).write_text(nbformat.writes(nb))
+    graded = {g.check.name: g.result for g in grade(tmp_path, labs=["notebook_ng"])}
+    wrong = {name for name, r in graded.items() if not r.passed}
+    # The solution's check cells stop at the first wrong answer; the grader reads every name.
+    assert {"notebook_ng/natural_grad", "notebook_ng/step_size"} <= wrong
+    assert "notebook_ng/grad_j" not in wrong and "notebook_ng/cg_x2" not in wrong
+    assert "not within 0.001" in graded["notebook_ng/natural_grad"].message
 
 
 def test_a_wrong_answer_and_a_crashing_cell_cost_only_their_own_points(tmp_path):
@@ -41,7 +81,7 @@ def test_a_wrong_answer_and_a_crashing_cell_cost_only_their_own_points(tmp_path)
         tmp_path,
         {"q_s0_a0 = w0 @ x_s0": "q_s0_a0 = w1 @ x_s0", "q_s1_a1 = w1 @ x_s1": "q_s1_a1 = 1 / 0"},
     )
-    graded = {g.check.name: g for g in grade(folder, labs=[notebook.LAB])}
+    graded = {g.check.name: g for g in grade(folder, labs=[NB1.lab])}
     wrong = graded["notebook1/q_s0_a0"].result
     assert not wrong.passed and "not within 0.001 of the answer" in wrong.message
     assert "0.8" not in wrong.message  # the feedback does not give the answer away
@@ -54,7 +94,7 @@ def test_a_wrong_answer_and_a_crashing_cell_cost_only_their_own_points(tmp_path)
 
 def test_each_unanswered_item_says_why_in_its_own_words(tmp_path):
     folder = edited(tmp_path, {"w0_new = w0 + alpha * delta * grad_w0": "w0_new = None"})
-    graded = {g.check.name: g.result for g in grade(folder, labs=[notebook.LAB])}
+    graded = {g.check.name: g.result for g in grade(folder, labs=[NB1.lab])}
     assert graded["notebook1/w0_new"].message == "w0_new is not answered yet: it is still None"
     assert all(r.passed for name, r in graded.items() if name != "notebook1/w0_new")
     stopped = notebook.judge("delta", None, -0.8, {"cells": [], "stopped": "it took too long"})
@@ -64,10 +104,10 @@ def test_each_unanswered_item_says_why_in_its_own_words(tmp_path):
 def test_the_student_notebook_holds_no_answer_but_its_checks_know_them():
     from spinup_lite.answers import matches
 
-    student = nbformat.read(ROOT / "notebooks" / notebook.FILENAME, as_version=4)
+    student = nbformat.read(ROOT / "notebooks" / NB1.filename, as_version=4)
     text = "\n".join(cell.source for cell in student.cells)
     given = {0.0, 1.0, 0.8, 0.4, 0.5, 0.1, 0.9}  # the problem's own numbers
-    answers = json.loads(notebook.EXPECTED.read_text())["answers"]
+    answers = json.loads(NB1.expected.read_text())["answers"]
     for name, value in answers.items():
         for x in np.atleast_1d(value):
             if round(abs(x), 4) in given:
@@ -85,29 +125,34 @@ def test_the_student_notebook_holds_no_answer_but_its_checks_know_them():
         assert not matches(name, -np.asarray(value) - 0.5, digests[name])
 
 
-def test_the_expected_answers_come_from_the_solution_notebook():
-    committed = json.loads(notebook.EXPECTED.read_text())["answers"]
-    assert list(committed) == list(notebook.POINTS)
-    fresh = notebook.run_notebook(SOLUTION)["answers"]
+@pytest.mark.parametrize("lab", NOTEBOOKS)
+def test_the_expected_answers_come_from_the_solution_notebook(lab):
+    graded = NOTEBOOKS[lab]
+    committed = json.loads(graded.expected.read_text())["answers"]
+    assert list(committed) == list(graded.points)
+    fresh = notebook.run_notebook(solution_of(graded), graded.points)["answers"]
     for name, value in committed.items():
-        assert fresh[name] == pytest.approx(value)
+        np.testing.assert_allclose(fresh[name], value, rtol=1e-9, atol=1e-12)
 
 
-def test_the_answer_names_are_the_notebook_source_s():
+@pytest.mark.parametrize("lab", NOTEBOOKS)
+def test_the_answer_names_are_the_notebook_source_s(lab):
     from tools.make_notebooks import answer_names
 
-    source = ROOT / "notebooks" / "source" / "actor_critic_by_hand.py"
-    assert answer_names(source.read_text(encoding="utf-8")) == list(notebook.POINTS)
+    graded = NOTEBOOKS[lab]
+    source = ROOT / "notebooks" / "source" / graded.filename.replace(".ipynb", ".py")
+    assert answer_names(source.read_text(encoding="utf-8")) == list(graded.points)
 
 
 def test_a_hanging_notebook_is_stopped(tmp_path):
     folder = edited(tmp_path, {"q_s0_a0 = w0 @ x_s0": "while True:\n    pass"})
-    ran = notebook.run_notebook(folder / notebook.FILENAME, limit_s=15)
+    ran = notebook.run_notebook(folder / NB1.filename, NB1.points, limit_s=15)
     assert "took longer than 15 s" in ran["stopped"]
 
 
-def test_cli_grades_the_notebook_from_notebooks_by_default(tmp_path):
+@pytest.mark.parametrize("lab", NOTEBOOKS)
+def test_cli_grades_the_notebook_from_notebooks_by_default(tmp_path, lab):
     out = tmp_path / "results.json"
-    result = run_script("-m", "grader", "--lab", "notebook1", "--out", out, cwd=ROOT, check=0)
-    assert "notebook1: 0 / 100" in result.stdout
-    assert len(json.loads(out.read_text())["tests"]) == len(notebook.POINTS)
+    result = run_script("-m", "grader", "--lab", lab, "--out", out, cwd=ROOT, check=0)
+    assert f"{lab}: 0 / 100" in result.stdout
+    assert len(json.loads(out.read_text())["tests"]) == len(NOTEBOOKS[lab].points)

@@ -25,7 +25,7 @@ from .helpers import ROOT
 sys.path.insert(0, str(ROOT))
 from tools import make_notebooks  # noqa: E402
 
-NAMES = ("actor_critic_by_hand", "ppo_clip_objective")
+NAMES = ("actor_critic_by_hand", "ppo_clip_objective", "natural_gradient")
 SOURCES = {name: ROOT / "notebooks" / "source" / f"{name}.py" for name in NAMES}
 
 
@@ -162,10 +162,10 @@ def test_the_student_version_has_a_todo_per_answer_and_no_solution(name):
     for nb in (student, solution):
         assert "BEGIN SOLUTION" not in json.dumps(nb) and "END SOLUTION" not in json.dumps(nb)
     assert len(student.cells) <= len(solution.cells)
-    if name == "actor_critic_by_hand":
+    if name in ("actor_critic_by_hand", "natural_gradient"):
         # The autograd cross-check (and torch) is in the solution version only.
-        assert "autograd_step" not in code and "import torch" not in code
-        assert any("autograd_step" in cell.source for cell in solution.cells)
+        assert "autograd" not in code and "import torch" not in code
+        assert any("autograd" in cell.source for cell in solution.cells if cell.cell_type == "code")
 
 
 @pytest.mark.parametrize("name", NAMES)
@@ -177,13 +177,23 @@ def test_the_solution_runs_top_to_bottom_with_every_check_passing(name, kernel_s
     assert "not answered yet" not in out
     for answer in answers(name):
         assert f"ok: {answer}\n" in out, f"no passing check for {answer}:\n{out}"
+    figures = sum(o.output_type == "display_data" for c in nb.cells for o in c.get("outputs", []))
     if name == "actor_critic_by_hand":
         # Every number was cross-checked with autograd.
         for answer in answers(name):
             assert re.search(rf"^{answer} +by hand .* autograd ", out, re.M), answer
+    elif name == "natural_gradient":
+        # F is the KL's Hessian, g is J's gradient (autograd), and the natural step climbs J
+        # further than the vanilla one on the same KL budget.
+        assert "= autograd's Hessian of the KL" in out and "= autograd's gradient of J" in out
+        natural, vanilla = map(
+            float, re.search(r"([\d.]+) after the natural step, ([\d.]+) after", out).groups()
+        )
+        assert natural > vanilla
+        assert figures == 2
     else:
         assert "the two forms agree" in out
-        assert any(o.output_type == "display_data" for c in nb.cells for o in c.get("outputs", []))
+        assert figures >= 1
 
 
 @pytest.mark.parametrize("name", NAMES)

@@ -15,6 +15,7 @@ import pytest
 from grader.autograder import SECRETS, STUDENT
 from grader.checks import what_checks_read
 from grader.labs import CHECKS
+from grader.notebook import NOTEBOOKS
 from spinup_lite.algos import LABS
 from tools.solution_markers import split_regions
 
@@ -77,7 +78,9 @@ def test_the_handout_has_the_visible_checks_and_no_hidden_value(archives):
         "grader/data/handout.json",
     } <= names
     assert "notebooks/actor_critic_by_hand.ipynb" in names
-    assert "grader/data/notebook1.json" not in names  # notebook 1's answers
+    assert "notebooks/natural_gradient.ipynb" in names
+    for lab in NOTEBOOKS:  # the notebooks' answers
+        assert f"grader/data/{lab}.json" not in names
     handout = json.loads(z.read("spinup_lite_lab/grader/data/expected.json"))
     full = json.loads((ROOT / "grader" / "data" / "expected.json").read_text())
     secret = 0

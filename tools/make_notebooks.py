@@ -117,9 +117,10 @@ def answer_name(region: str, where: str) -> str:
     return targets[0].id
 
 
-# A check against a literal answer, ``close(name, 0.8)`` or ``close(name, [0.72, 1.0])``:
-# the student version checks a digest of it instead (spinup_lite/answers.py).
-CHECK = re.compile(r"\bclose\((?P<name>\w+), (?P<value>-?[\d.]+|\[[-\d., ]+\])\)")
+# A check against a literal answer, ``close(name, 0.8)``, ``close(name, [0.72, 1.0])`` or a
+# matrix, ``close(name, [[1.0, 0.0], [0.0, 1.0]])``: the student version checks a digest of it
+# instead (spinup_lite/answers.py).
+CHECK = re.compile(r"\bclose\((?P<name>\w+), (?P<value>-?[\d.]+|\[[-\d., \[\]]+\])\)")
 
 
 def lock(code: str) -> str:

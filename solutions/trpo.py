@@ -1,0 +1,253 @@
+"""Lab: TRPO, Trust Region Policy Optimization (Schulman et al., 2015).
+
+Complete the six functions below, each graded on its own. The training loop
+(``spinup_lite/algos/loop.py``) collects an epoch of experience with the
+current policy π_k, then calls ``update_rule`` once, handing it ``pi_old``,
+π_k's action distribution on the batch.
+
+The problem. With N steps collected by π_k and the policy's P parameters θ,
+
+    maximise    L(θ)  = mean_t[ r_t(θ) A_t ]          r_t(θ) = π_θ(a_t|s_t) / π_k(a_t|s_t)
+    subject to  KL̄(θ) = mean_t KL[ π_k(·|s_t) ‖ π_θ(·|s_t) ]  ≤  δ
+
+PPO handles the constraint with a clip or a penalty and many small steps;
+TRPO takes one step that respects it.
+
+The model. Near θ_k, to second order in the step s = θ − θ_k:
+
+    L(θ_k + s)   ≈  L(θ_k) + gᵀ s               g = ∇L(θ_k)          [P]
+    KL̄(θ_k + s)  ≈  ½ sᵀ F s                    F = ∇²KL̄(θ_k)        [P, P]
+
+KL̄ and its gradient are both 0 at θ_k (two equal distributions are as close
+as can be), so its first term is the quadratic one. F, the Hessian of the
+KL there, is the Fisher information matrix of the policy.
+
+Why F⁻¹g. Maximising gᵀs subject to ½ sᵀFs ≤ δ (a Lagrange multiplier does
+it) gives s ∝ F⁻¹g, the *natural gradient*. The plain gradient g is the
+steepest direction when every parameter counts the same; F⁻¹g is the
+steepest when distance is measured in how much the *policy* changes, which
+is what the constraint limits. Parameters that barely move the policy get
+large steps, and ones that move it a lot get small ones.
+
+Why conjugate gradient. P is about 1,200 for CartPole's [32, 32] actor and
+4,600 for Pendulum's [64, 64]: F has P² entries, and inverting it costs P³.
+Conjugate gradient solves F x = g using only products F·v, and each of those
+costs two backward passes through the KL: F·v = ∇( (∇KL̄)·v ). Ten
+iterations give an x good enough to step along. CG needs F to be positive
+definite; F is only semi-definite (some directions don't change the policy at
+all), so it solves (F + damping·I) x = g instead.
+
+Why that length. Along x, the step β x with ½ β² xᵀFx = δ reaches the edge of
+the trust region in the model:
+
+    s = √( 2δ / (xᵀ F x) ) · x
+
+Why a line search still. The model is only a model: the full step can break
+the real constraint or fail to improve the real L. So try the steps
+s, c·s, c²·s, ... (c = ``backtrack_coef``, 0.8) for at most
+``backtrack_iters`` tries, keep the first with KL̄ ≤ δ *and* L improved, and
+if none passes, keep θ_k.
+
+What is logged each epoch (the columns of the table). "Before" means before
+the policy step; where a second reading is just as reasonable, the grader
+accepts it too, and the reference logs the first:
+    LossPi          −L (the surrogate loss) before the step
+    LossV           the value loss before any value step
+    DeltaLossPi     −L after the update minus LossPi (0 when no step was accepted)
+    DeltaLossV      the value loss at the last value step (before it) minus LossV;
+                    also accepted: recomputed after the loop
+    KL              KL̄ after the update: of the accepted step, 0 when none was
+    Entropy         mean entropy of π_k (before the step)
+    BacktrackIters  j, the number of times the step was shrunk before one was
+                    accepted (0: the full step was); ``backtrack_iters`` when none
+                    was; also accepted: ``backtrack_iters`` − 1 then, as Spinning Up logs it
+
+The batch ``data`` is a dict of float32 tensors (N steps in this process):
+    data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
+    data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
+    data['adv']   [N]  advantages, normalised to mean 0, std 1
+    data['logp']  [N]  log π_k(a_t|s_t), from when the action was taken
+    data['ret']   [N]  rewards-to-go, the critic's target
+
+``old`` (``pi_old``) is π_k's action distribution on data['obs'], outside the
+autograd graph: a ``Categorical`` with batch shape [N] (Discrete actions) or a
+``Normal`` with batch shape [N, act_dim] (Box actions).
+
+The actor-critic ``ac``:
+    pi, logp = ac.pi(obs, act)   pi: the same kind of distribution, for π_θ; logp: [N]
+    pi, _ = ac.pi(obs)           just the distribution
+    pi.entropy()                 [N] or [N, act_dim]
+    ac.v(obs)                    [N] value estimates
+    ac.pi.parameters()           θ, the P numbers the natural gradient moves
+
+The plumbing, from ``spinup_lite.flat``: ``flat_grad(y, params)`` is the
+gradient of the scalar ``y`` as one [P] vector (``create_graph=True`` keeps it
+differentiable); ``get_flat_params(ac.pi)`` reads θ as a [P] vector, and
+``set_flat_params(ac.pi, theta)`` writes one back. Under MPI each process
+holds its own batch: average g, F·v, and the line search's KL and loss over
+the processes with ``mpi_avg``.
+"""
+
+import torch
+from torch.distributions import kl_divergence
+
+from spinup_lite.flat import flat_grad, get_flat_params, set_flat_params
+from spinup_lite.mpi import mpi_avg, mpi_avg_grads
+
+
+def loss_pi_fn(data, ac):
+    """The surrogate loss −L(θ) = −mean(r_t A_t), and diagnostics.
+
+    Returns ``(loss_pi, pi_info)``: ``loss_pi`` a scalar tensor whose gradient
+    reaches the actor's parameters; ``pi_info`` a dict of floats with ``kl``
+    (the sample estimate mean(logp_old − logp)) and ``ent`` (the mean entropy of π_θ).
+    """
+    obs, act, adv, logp_old = data["obs"], data["act"], data["adv"], data["logp"]
+    ### BEGIN SOLUTION
+    pi, logp = ac.pi(obs, act)
+    ratio = torch.exp(logp - logp_old)
+    loss_pi = -(ratio * adv).mean()
+
+    # Diagnostics only: floats, outside the graph.
+    pi_info = dict(kl=(logp_old - logp).mean().item(), ent=pi.entropy().mean().item())
+    ### END SOLUTION
+    return loss_pi, pi_info
+
+
+def kl_fn(data, ac, old):
+    """KL̄(θ): the mean exact KL[π_k ‖ π_θ] over the batch, a scalar tensor with gradient to θ.
+
+    Hints: ``kl_divergence(old, pi)`` is [N] for Discrete actions and
+    [N, act_dim] for Box actions, whose dimensions are independent: their KLs
+    add up. Then ``.mean()`` over the batch.
+    """
+    ### BEGIN SOLUTION
+    pi, _ = ac.pi(data["obs"])
+    kl = kl_divergence(old, pi)
+    if kl.dim() > 1:
+        kl = kl.sum(-1)  # Box actions: [N, act_dim] -> [N]
+    return kl.mean()
+    ### END SOLUTION
+
+
+def fisher_vector_product(data, ac, old, v, damping):
+    """(F + damping·I) v, with F = ∇²KL̄ at the current θ, never forming F.
+
+    ``v`` is a [P] vector; so is the result. Differentiate twice: first ∇KL̄
+    with ``create_graph=True`` (so that it can be differentiated again), then
+    the gradient of the scalar (∇KL̄)·v, which is F v.
+    """
+    ### BEGIN SOLUTION
+    params = list(ac.pi.parameters())
+    grad_kl = flat_grad(kl_fn(data, ac, old), params, create_graph=True)  # [P], a function of θ
+    return flat_grad(grad_kl @ v, params) + damping * v
+    ### END SOLUTION
+
+
+def conjugate_gradient(Avp, b, iters):
+    """x ≈ A⁻¹ b after exactly ``iters`` iterations of conjugate gradient, from x = 0.
+
+    ``Avp(v)`` returns the product A v for a [P] vector ``v``; ``b`` is [P], and
+    A is symmetric positive definite. Each iteration: step along the search
+    direction p by α = (rᵀr) / (pᵀAp), update the residual r = b − Ax, and
+    make the next direction conjugate to the last (β = r_newᵀr_new / rᵀr).
+    In exact arithmetic it solves a P×P system in P iterations.
+    """
+    ### BEGIN SOLUTION
+    x = torch.zeros_like(b)
+    r = b.clone()  # the residual b - A x, with x = 0
+    p = b.clone()  # the search direction
+    r_dot = r @ r
+    for _ in range(iters):
+        Ap = Avp(p)
+        alpha = r_dot / (p @ Ap + 1e-8)
+        x = x + alpha * p
+        r = r - alpha * Ap
+        r_dot_new = r @ r
+        p = r + (r_dot_new / (r_dot + 1e-8)) * p
+        r_dot = r_dot_new
+    return x
+    ### END SOLUTION
+
+
+def loss_v_fn(data, ac):
+    """The value loss: mean-squared error between ``ac.v(obs)`` and ``ret``. A scalar tensor."""
+    obs, ret = data["obs"], data["ret"]
+    ### BEGIN SOLUTION
+    return ((ac.v(obs) - ret) ** 2).mean()
+    ### END SOLUTION
+
+
+def update_rule(
+    data,
+    vf_optimizer,
+    logger,
+    ac,
+    pi_old,
+    delta,
+    cg_iters,
+    damping,
+    backtrack_coef,
+    backtrack_iters,
+    train_v_iters,
+):
+    """One TRPO update on the epoch's batch.
+
+    1. Record the losses before updating (LossPi, LossV) and the entropy.
+    2. g = ∇L at θ_k, a [P] vector (mind the sign: the loss is −L), ``mpi_avg``-ed.
+    3. x ≈ F⁻¹g: ``cg_iters`` iterations of conjugate_gradient on
+       v ↦ mpi_avg(fisher_vector_product(data, ac, pi_old, v, damping)).
+    4. The full step s = √(2δ / xᵀFx) · x (Fx from one more product).
+    5. The line search, for j = 0, 1, ..., ``backtrack_iters`` − 1: set θ = θ_k + cʲ s
+       and, without autograd, measure KL̄ and −L (each ``mpi_avg``-ed); stop at the
+       first j with KL̄ ≤ δ and −L ≤ LossPi. If none passes, set θ back to θ_k.
+    6. ``train_v_iters`` value steps: zero_grad, loss_v_fn, backward,
+       ``mpi_avg_grads(ac.v)``, step.
+    7. ``logger.store(LossPi=..., LossV=..., KL=..., Entropy=..., DeltaLossPi=...,
+       DeltaLossV=..., BacktrackIters=j)`` with floats (ints for j).
+    """
+    ### BEGIN SOLUTION
+    params = list(ac.pi.parameters())
+    loss_pi, pi_info_old = loss_pi_fn(data, ac)
+    pi_l_old = loss_pi.item()
+    v_l_old = loss_v_fn(data, ac).item()
+
+    # The natural gradient direction: g is the gradient of L, the loss's negative.
+    g = mpi_avg(-flat_grad(loss_pi, params))
+
+    def fvp(v):
+        return mpi_avg(fisher_vector_product(data, ac, pi_old, v, damping))
+
+    x = conjugate_gradient(fvp, g, cg_iters)
+    step = torch.sqrt(2 * delta / (x @ fvp(x))) * x
+
+    # The line search: shrink the step until the real KL and loss agree with it.
+    theta_old = get_flat_params(ac.pi)
+    for j in range(backtrack_iters):
+        set_flat_params(ac.pi, theta_old + backtrack_coef**j * step)
+        with torch.no_grad():
+            kl = mpi_avg(kl_fn(data, ac, pi_old).item())
+            pi_l_new = mpi_avg(loss_pi_fn(data, ac)[0].item())
+        if kl <= delta and pi_l_new <= pi_l_old:
+            break
+    else:  # no step was good enough: keep θ_k
+        set_flat_params(ac.pi, theta_old)
+        j, kl, pi_l_new = backtrack_iters, 0.0, pi_l_old
+
+    for _ in range(train_v_iters):
+        vf_optimizer.zero_grad()
+        loss_v = loss_v_fn(data, ac)
+        loss_v.backward()
+        mpi_avg_grads(ac.v)
+        vf_optimizer.step()
+
+    logger.store(
+        LossPi=pi_l_old,
+        LossV=v_l_old,
+        KL=kl,
+        Entropy=pi_info_old["ent"],
+        DeltaLossPi=pi_l_new - pi_l_old,
+        DeltaLossV=loss_v.item() - v_l_old,
+        BacktrackIters=j,
+    )
+    ### END SOLUTION
