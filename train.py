@@ -19,7 +19,7 @@ import sys
 from spinup_lite.actor_critic import ACTIVATIONS
 from spinup_lite.algos import LABS, get_lab, train
 from spinup_lite.algos.lab import LOOP_SETTINGS, LabContractError
-from spinup_lite.envs import UnknownEnvError, resolve_env_id
+from spinup_lite.envs import VECTOR_MODES, UnknownEnvError, resolve_env_id
 from spinup_lite.impl import (
     ImplError,
     display_path,
@@ -79,6 +79,20 @@ def build_parser() -> argparse.ArgumentParser:
         type=int,
         default=1,
         help="number of processes (MPI); each collects a share of the steps",
+    )
+    parser.add_argument(
+        "--num_envs",
+        type=int,
+        help="copies of the env each process steps together, acting on all of them at once "
+        "(Gymnasium's vector envs); steps_per_epoch is split among them (default: the lab's, "
+        "1 for most)",
+    )
+    parser.add_argument(
+        "--vector",
+        choices=sorted(VECTOR_MODES),
+        default="sync",
+        help="how the copies step: sync (one after another, in this process) or async "
+        "(a subprocess each: worth it for envs whose step is slow)",
     )
     parser.add_argument(
         "--impl",
@@ -144,6 +158,16 @@ def check_before_start(args):
 
     Returns the loaded implementation.
     """
+    if args.num_envs is None:
+        args.num_envs = get_lab(args.algo).num_envs
+    if args.num_envs < 1 or args.cpu < 1:
+        sys.exit("error: --num_envs and --cpu must be at least 1")
+    copies = args.cpu * args.num_envs
+    if args.steps_per_epoch % copies:
+        sys.exit(
+            f"error: --steps_per_epoch {args.steps_per_epoch} does not divide evenly among "
+            f"--cpu {args.cpu} × --num_envs {args.num_envs} = {copies} env copies"
+        )
     try:
         args.env = resolve_env_id(args.env)
     except UnknownEnvError as exc:
@@ -187,6 +211,8 @@ def algo_kwargs(args) -> dict:
         hidden_sizes=args.hid,
         activation=args.act,
         seed=args.seed,
+        num_envs=args.num_envs,
+        vector=args.vector,
         output_dir=run_dir(args),
     )
 

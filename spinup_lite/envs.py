@@ -3,10 +3,14 @@
 from __future__ import annotations
 
 import difflib
+import functools
 import sys
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
+from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv
+from gymnasium.vector.utils import batch_space
 
 # Ids from the lab sheet and from Gym-era tutorials, and what Gymnasium calls them now.
 ALIASES = {
@@ -65,3 +69,112 @@ def make_env(env_id: str, render_mode: str | None = None, quiet: bool = False, *
     if isinstance(env.action_space, spaces.Box):
         env = gym.wrappers.ClipAction(env)
     return env
+
+
+# How the sub-envs of --num_envs N step: one after another in this process, or each in a
+# subprocess of its own (worth it when one env step costs more than the round trip).
+VECTOR_MODES = {"sync": SyncVectorEnv, "async": AsyncVectorEnv}
+
+
+def _sub_env(env_id: str, max_ep_len: int | None):
+    env = make_env(env_id, quiet=True)
+    own_limit = env.spec.max_episode_steps if env.spec is not None else None
+    if max_ep_len is None or (own_limit is not None and own_limit <= max_ep_len):
+        return env  # the env's own time limit comes first: a second one would never fire
+    return gym.wrappers.TimeLimit(env, max_ep_len)
+
+
+def make_vector_env(
+    env_id: str,
+    num_envs: int = 1,
+    vector: str = "sync",
+    max_ep_len: int | None = None,
+    quiet: bool = False,
+) -> gym.vector.VectorEnv:
+    """``num_envs`` copies of :func:`make_env`'s env, stepping together (Gymnasium's vector API).
+
+    Each sub-env resets itself in the step that ends its episode
+    (``AutoresetMode.SAME_STEP``): that step returns the next episode's first
+    observation, and the ended episode's last one in ``infos["final_obs"]``,
+    which is the state a truncated path bootstraps from. ``max_ep_len`` is a
+    ``TimeLimit`` on each sub-env, so a path cut by it ends as the env's own
+    time limit ends one: ``truncated``.
+    """
+    if vector not in VECTOR_MODES:
+        raise ValueError(f"--vector must be one of {', '.join(VECTOR_MODES)}, not {vector!r}")
+    if num_envs < 1:
+        raise ValueError(f"--num_envs must be at least 1, not {num_envs}")
+    make_one = functools.partial(_sub_env, resolve_env_id(env_id, quiet), max_ep_len)
+    if num_envs == 1 and vector == "sync":
+        return OneEnv(make_one)
+    kwargs = dict(autoreset_mode=AutoresetMode.SAME_STEP)
+    if vector == "async":
+        # spawn, not fork: a forked copy of a process that holds MPI and torch state is fragile.
+        kwargs["context"] = "spawn"
+    return VECTOR_MODES[vector]([make_one] * num_envs, **kwargs)
+
+
+def sub_env_seeds(seed: int, num_envs: int) -> list[int]:
+    """A seed for each sub-env: ``seed`` itself for the first (so one env is seeded as a
+    plain env always was), and for the others seeds drawn from ``SeedSequence(seed)``,
+    unrelated to those of any other run's ``seed``."""
+    others = np.random.SeedSequence(seed).generate_state(max(num_envs - 1, 0), dtype=np.uint32)
+    return [seed, *map(int, others)]
+
+
+class OneEnv(VectorEnv):
+    """One env behind the vector API: exactly what ``SyncVectorEnv([env_fn])`` returns with
+    ``AutoresetMode.SAME_STEP``, at a fraction of its cost per step.
+
+    SyncVectorEnv steps any number of envs of any space generically (iterating the
+    actions and concatenating the observations through the spaces, copying them),
+    which doubles the time of a rollout with a single fast env such as CartPole's
+    (``python benchmarks/vector.py``). One env, the default of every run and of
+    the grader, needs none of that. ``tests/test_rollout.py`` steps both side by
+    side and checks that every observation, reward, flag and info agrees.
+    """
+
+    def __init__(self, env_fn):
+        self.env = env_fn()
+        self.num_envs = 1
+        self.single_observation_space = self.env.observation_space
+        self.single_action_space = self.env.action_space
+        self.observation_space = batch_space(self.single_observation_space, 1)
+        self.action_space = batch_space(self.single_action_space, 1)
+        self.metadata = {**self.env.metadata, "autoreset_mode": AutoresetMode.SAME_STEP}
+        self.render_mode = self.env.render_mode
+
+    def _batch(self, obs):
+        return np.asarray([obs], dtype=self.observation_space.dtype)
+
+    def reset(self, *, seed=None, options=None):
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is not None and not np.any(mask):
+            raise ValueError("`options['reset_mask']` must contain at least one True value")
+        if isinstance(seed, (list, tuple)):
+            (seed,) = seed
+        obs, info = self.env.reset(seed=seed, options=options or None)
+        return self._batch(obs), self._add_info({}, info, 0)
+
+    def step(self, actions):
+        obs, reward, terminated, truncated, info = self.env.step(actions[0])
+        infos = {}
+        if terminated or truncated:
+            infos = self._add_info(infos, {"final_obs": obs, "final_info": info}, 0)
+            obs, info = self.env.reset()
+        if info:  # most envs' steps have none, and this is the rollout's inner loop
+            infos = self._add_info(infos, info, 0)
+        return (
+            self._batch(obs),
+            np.array([reward], dtype=np.float64),
+            np.array([terminated], dtype=np.bool_),
+            np.array([truncated], dtype=np.bool_),
+            infos,
+        )
+
+    def render(self):
+        return self.env.render()
+
+    def close_extras(self, **kwargs):
+        self.env.close()

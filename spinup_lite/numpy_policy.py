@@ -1,12 +1,13 @@
 """A numpy copy of an actor-critic, for acting quickly, and for acting without torch.
 
 During an epoch the policy is fixed, and each environment step needs one
-forward pass on one observation. For a network this small, torch spends
-most of its time on per-call overhead (tens of microseconds a step); the same
-maths in numpy takes a few. So the rollout copies the weights once per epoch
-and acts with :class:`NumpyActorCritic`. The samples come from the same
-distributions as ``ac.pi``, and ``tests/test_actor_critic.py`` checks that the
-log-probs and values agree with the torch networks.
+forward pass on one observation (or on N, one per sub-env of a vector env).
+For a network this small, torch spends most of its time on per-call overhead
+(tens of microseconds a step); the same maths in numpy takes a few. So the
+rollout copies the weights once per epoch and acts with
+:class:`NumpyActorCritic`. The samples come from the same distributions as
+``ac.pi``, and ``tests/test_actor_critic.py`` checks that the log-probs and
+values agree with the torch networks.
 
 The grader plays the policies a training run saved with :class:`NumpyActor`,
 in its own process, which never imports torch: :func:`actor_shapes` says which
@@ -45,7 +46,8 @@ def actor_shapes(observation_space, action_space, hidden_sizes) -> dict[str, tup
 
 
 class NumpyMLP:
-    """The forward pass of an :class:`~spinup_lite.actor_critic.MLP` for one input.
+    """The forward pass of an :class:`~spinup_lite.actor_critic.MLP`, for one input or a
+    batch ``[N, ...]`` of them.
 
     ``weights[i]`` is layer i's weight as ``[in, out]`` (the transpose of torch's).
     """
@@ -83,7 +85,8 @@ class NumpyMLP:
         last = len(self.weights) - 1
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             if i == 0 and self.one_hot is not None:
-                x = w[int(x)] + b  # a one-hot input selects one row of the first layer
+                # A one-hot input selects one row of the first layer (a batch, one row each).
+                x = w[np.asarray(x).astype(np.intp)] + b
             else:
                 x = x @ w + b
             if i < last:
@@ -150,6 +153,21 @@ class NumpyActor:
     def act(self, obs):
         return self.sample(self.net(np.asarray(obs, dtype=np.float32)))
 
+    def sample_batch(self, out):
+        """``(a [N, ...], logp [N])`` from the network's outputs ``[N, ...]`` for N observations."""
+        n = len(out)
+        if self.sample == self._categorical:
+            top = out.max(axis=1, keepdims=True)
+            weights = np.exp((out - top).astype(np.float64))
+            total = weights.sum(axis=1)
+            u = self.rng.random(n) * total
+            # Inverse CDF, as _categorical: the first action whose cumulative weight passes u.
+            a = np.minimum((np.cumsum(weights, axis=1) <= u[:, None]).sum(axis=1), out.shape[1] - 1)
+            return a, out[np.arange(n), a] - top[:, 0] - np.log(total)
+        noise = self.rng.standard_normal(out.shape).astype(np.float32)
+        logp = np.sum(-0.5 * noise**2 - self.log_std, axis=1) - _LOG_SQRT_2PI * out.shape[1]
+        return out + self.std * noise, logp
+
 
 class NumpyActorCritic:
     """``step(obs) -> (a, v, logp_a)`` like :meth:`MLPActorCritic.step`, sampling with ``rng``."""
@@ -162,3 +180,21 @@ class NumpyActorCritic:
         obs = np.asarray(obs, dtype=np.float32)
         a, logp = self.actor.sample(self.actor.net(obs))
         return a, float(self.v_net(obs)[0]), float(logp)
+
+    def value_batch(self, obs):
+        """``v [N]`` for a batch of observations ``[N, ...]``; it samples nothing."""
+        return self.v_net(np.asarray(obs, dtype=np.float32))[:, 0].astype(np.float64)
+
+    def step_batch(self, obs):
+        """``(a [N, ...], v [N], logp [N])`` for a batch of N observations ``[N, ...]``, one
+        forward pass for all of them.
+
+        One observation goes through :meth:`step`: on a single row its plain-Python
+        sampling is faster, and a run with one env keeps the numbers it always had.
+        """
+        obs = np.asarray(obs, dtype=np.float32)
+        if len(obs) == 1:
+            a, v, logp = self.step(obs[0])
+            return np.asarray([a]), np.array([v]), np.array([logp])
+        a, logp = self.actor.sample_batch(self.actor.net(obs))
+        return a, self.v_net(obs)[:, 0].astype(np.float64), logp.astype(np.float64)

@@ -140,6 +140,56 @@ def test_the_numpy_actor_rebuilt_from_arrays_is_the_torch_actor(obs_space, act_s
         assert logp == pytest.approx(logp_ref, abs=1e-6)
 
 
+@pytest.mark.parametrize(
+    "obs_space, act_space",
+    [
+        (BOX4, spaces.Discrete(3)),
+        (BOX4, spaces.Box(-1, 1, (2,), np.float32)),
+        (spaces.Discrete(7), spaces.Discrete(2)),
+    ],
+)
+def test_a_batch_of_observations_acts_like_the_torch_networks(obs_space, act_space):
+    # The rollout of N sub-envs: one forward pass for all N observations.
+    torch.manual_seed(4)
+    ac = MLPActorCritic(obs_space, act_space, hidden_sizes=(16, 16))
+    fast = NumpyActorCritic(ac, np.random.default_rng(0))
+    obs_space.seed(0)
+    obs = np.array([obs_space.sample() for _ in range(64)], dtype=np.float32)
+    a, v, logp = fast.step_batch(obs)
+    assert len(a) == len(v) == len(logp) == 64
+    with torch.no_grad():
+        _, ref_logp = ac.pi(torch.as_tensor(obs), torch.as_tensor(np.asarray(a)).float())
+        ref_v = ac.v(torch.as_tensor(obs))
+    np.testing.assert_allclose(logp, ref_logp.numpy(), atol=1e-5)
+    np.testing.assert_allclose(v, ref_v.numpy(), atol=1e-5)
+    if isinstance(act_space, spaces.Discrete):
+        assert len(set(a.tolist())) > 1
+
+
+def test_a_batch_of_one_is_the_single_observation_step_exactly():
+    # One env keeps the numbers it always had: same draws from the same generator.
+    ac = MLPActorCritic(BOX4, spaces.Discrete(3), hidden_sizes=(8,))
+    one, batch = (
+        NumpyActorCritic(ac, np.random.default_rng(5)),
+        NumpyActorCritic(ac, np.random.default_rng(5)),
+    )
+    for obs in np.random.default_rng(6).normal(size=(30, 4)).astype(np.float32):
+        a, v, logp = one.step(obs)
+        a_b, v_b, logp_b = batch.step_batch(obs[None])
+        assert (a_b.tolist(), v_b.tolist(), logp_b.tolist()) == ([a], [v], [logp])
+
+
+def test_batched_sampling_follows_the_policy_distribution():
+    torch.manual_seed(0)
+    ac = MLPActorCritic(BOX4, spaces.Discrete(3), hidden_sizes=(8,))
+    with torch.no_grad():
+        ac.pi.logits_net.layers[-1].bias.copy_(torch.tensor([0.0, 1.0, 2.0]))
+    obs = np.zeros((20000, 4), np.float32)
+    probs = ac.pi(torch.as_tensor(obs[:1]))[0].probs.detach().numpy()[0]
+    actions = NumpyActorCritic(ac, np.random.default_rng(0)).step_batch(obs)[0]
+    np.testing.assert_allclose(np.bincount(actions, minlength=3) / 20000, probs, atol=0.015)
+
+
 def test_numpy_policy_samples_from_the_policy_distribution():
     torch.manual_seed(0)
     ac = MLPActorCritic(BOX4, spaces.Discrete(3), hidden_sizes=(8,))

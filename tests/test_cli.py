@@ -31,6 +31,8 @@ def test_help_explains_every_knob(workdir):
         "--target_kl",
         "--impl",
         "--overwrite",
+        "--num_envs",
+        "--vector",
     ):
         assert flag in out, flag
     assert "default: 50" in out  # epochs
@@ -117,6 +119,24 @@ def test_existing_run_is_never_overwritten_silently(workdir):
     assert progress.read_text() == before
     run_script(*args, "--overwrite", cwd=workdir, check=0)
     run_script(*args[: -len(TINY)], "--seed", "1", *TINY, cwd=workdir, check=0)  # new seed: ok
+
+
+@pytest.mark.parametrize(
+    "flags, words",
+    [
+        (["--num_envs", "3"], "does not divide evenly among --cpu 1 × --num_envs 3"),
+        (["--num_envs", "0"], "--num_envs and --cpu must be at least 1"),
+        (["--vector", "threads"], "invalid choice: 'threads'"),
+    ],
+)
+def test_bad_vector_env_flags_are_refused_before_anything_starts(workdir, flags, words):
+    result = run_script(
+        TRAIN, "--env", "CartPole-v1", "--algo", "ppo", "--exp_name", "v", "--impl",
+        "solutions", *flags, cwd=workdir, check=None,
+    )  # fmt: skip
+    assert result.returncode != 0 and words in result.stderr
+    assert "Traceback" not in result.stderr
+    assert not (workdir / "data").exists()
 
 
 def test_hidden_sizes_in_both_spellings(workdir):

@@ -167,7 +167,8 @@ def test_an_epoch_too_short_for_any_episode_does_not_crash():
 
 
 @pytest.mark.mpi
-def test_two_processes_share_an_epoch(workdir):
+@pytest.mark.parametrize("num_envs", [1, 2])
+def test_two_processes_share_an_epoch(workdir, num_envs):
     run_script(
         ROOT / "train.py",
         "--env",
@@ -180,6 +181,8 @@ def test_two_processes_share_an_epoch(workdir):
         "solutions",
         "--cpu",
         "2",
+        "--num_envs",
+        str(num_envs),
         "--no_plot",
         *TINY,
         cwd=workdir,
@@ -188,7 +191,9 @@ def test_two_processes_share_an_epoch(workdir):
     run = workdir / "data" / "mpi" / "mpi_s0"
     table = read_progress(run / "progress.txt")
     np.testing.assert_array_equal(table["TotalEnvInteracts"], [400, 800])  # 200 per process
-    assert json.loads((run / "config.json").read_text())["num_procs"] == 2
+    config = json.loads((run / "config.json").read_text())
+    assert (config["num_procs"], config["num_envs"]) == (2, num_envs)
+    assert np.isfinite(table["AverageEpRet"]).all()
 
 
 def readme_env_ids() -> list[str]:

@@ -7,6 +7,7 @@ import random
 import signal
 import time
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import numpy as np
 import torch
@@ -14,7 +15,7 @@ import torch
 from ..actor_critic import ACTIVATIONS, MLPActorCritic
 from ..buffer import GAEBuffer
 from ..checkpoint import save_checkpoint
-from ..envs import make_env
+from ..envs import make_vector_env, sub_env_seeds
 from ..logger import EpochLogger
 from ..mpi import mpi_sum, num_procs, proc_id, sync_params
 from ..numpy_policy import NumpyActorCritic
@@ -29,7 +30,10 @@ def seed_everything(seed: int) -> None:
 
 @dataclass
 class Run:
-    """Everything one training run holds, set up identically for every algorithm."""
+    """Everything one training run holds, set up identically for every algorithm.
+
+    ``env`` is a Gymnasium vector env of ``num_envs`` sub-envs (one by default).
+    """
 
     env: object
     ac: MLPActorCritic
@@ -38,10 +42,10 @@ class Run:
     ac_kwargs: dict
     env_id: str
     steps_per_epoch: int
-    local_steps: int
-    max_ep_len: int
+    rollouts_per_epoch: int
     output_dir: str | None
     rng: np.random.Generator
+    episodes: Episodes | None = None  # from start_episodes
     start_time: float = field(default_factory=time.time)
     history: list = field(default_factory=list)
 
@@ -65,39 +69,53 @@ class _DeferredCtrlC:
         return num_procs() > 1 and mpi_sum(float(cls.requested)) > 0
 
 
-def start_run(config: dict) -> Run:
+def start_run(config: dict, rollout_steps: int | None = None) -> Run:
     """Seed, build the env, the actor-critic, the buffer and the logger from an algorithm's args.
+
+    The buffer holds one rollout: ``rollout_steps`` steps of each sub-env (A2C's
+    n_steps), or by default the whole epoch's share of this process.
 
     Each MPI process gets its own seed (``seed + 10000 * rank``) so that the
     processes explore differently, and the networks start from process 0's weights.
+    Each of its sub-envs is seeded from that (:func:`~spinup_lite.envs.sub_env_seeds`).
     """
     # One thread per process: the same numbers on every run, and --cpu N gives each
     # process a core of its own instead of N processes fighting over every core.
     torch.set_num_threads(1)
     if num_procs() > 1:
         _DeferredCtrlC.install()
+    num_envs = config["num_envs"]
+    if config["steps_per_epoch"] % (num_procs() * num_envs):
+        raise ValueError(
+            f"steps_per_epoch ({config['steps_per_epoch']}) must divide evenly "
+            f"among the {num_procs()} processes × {num_envs} envs"
+        )
     seed = config["seed"] + 10000 * proc_id()
     seed_everything(seed)
-    env = make_env(config["env_id"], quiet=proc_id() != 0)
-    env.reset(seed=seed)  # later resets continue this RNG stream
+    env = make_vector_env(
+        config["env_id"], num_envs, config["vector"], config["max_ep_len"], quiet=proc_id() != 0
+    )
+    env.reset(seed=sub_env_seeds(seed, num_envs))  # later resets continue these RNG streams
     env.action_space.seed(seed)
+    obs_space, act_space = env.single_observation_space, env.single_action_space
 
     ac_kwargs = {"hidden_sizes": list(config["hidden_sizes"]), "activation": config["activation"]}
     activation = ACTIVATIONS[config["activation"]]
-    ac = MLPActorCritic(
-        env.observation_space, env.action_space, ac_kwargs["hidden_sizes"], activation
-    )
+    ac = MLPActorCritic(obs_space, act_space, ac_kwargs["hidden_sizes"], activation)
     sync_params(ac)
 
-    if config["steps_per_epoch"] % num_procs():
+    per_env = config["steps_per_epoch"] // (num_procs() * num_envs)
+    rollout_steps = rollout_steps or per_env
+    if per_env % rollout_steps:
         raise ValueError(
-            f"steps_per_epoch ({config['steps_per_epoch']}) must divide evenly "
-            f"among the {num_procs()} processes"
+            f"each env's {per_env} steps per epoch do not divide into rollouts of "
+            f"n_steps = {rollout_steps}"
         )
-    local_steps = config["steps_per_epoch"] // num_procs()
-    act_shape = () if env.action_space.shape is None else env.action_space.shape
-    obs_shape = () if env.observation_space.shape is None else env.observation_space.shape
-    buf = GAEBuffer(obs_shape, act_shape, local_steps, config["gamma"], config["lam"])
+    act_shape = () if act_space.shape is None else act_space.shape
+    obs_shape = () if obs_space.shape is None else obs_space.shape
+    buf = GAEBuffer(
+        obs_shape, act_shape, rollout_steps * num_envs, config["gamma"], config["lam"], num_envs
+    )
 
     logger = EpochLogger(config["output_dir"], quiet=config["quiet"])
     logger.save_config({**config, "num_procs": num_procs()})
@@ -109,75 +127,120 @@ def start_run(config: dict) -> Run:
         ac_kwargs,
         config["env_id"],
         config["steps_per_epoch"],
-        local_steps,
-        config["max_ep_len"],
+        per_env // rollout_steps,
         config["output_dir"],
         rng=np.random.default_rng(seed),
     )
 
 
+@dataclass
+class Episodes:
+    """The episode each sub-env is in: its current observation ``[N, *obs_shape]``, and the
+    return and length ``[N]`` so far."""
+
+    obs: np.ndarray
+    ret: np.ndarray
+    len: np.ndarray
+
+
+def start_episodes(run: Run) -> None:
+    """Start every sub-env on a fresh episode: each epoch starts afresh."""
+    # Declare the episode columns up front: an epoch in which no episode
+    # finished then logs NaN for them instead of failing.
+    run.logger.store(EpRet=[], EpLen=[])
+    obs, _ = run.env.reset()
+    n = run.env.num_envs
+    run.episodes = Episodes(obs, np.zeros(n), np.zeros(n, dtype=np.int64))
+
+
 def collect_experience(run: Run) -> None:
-    """Run the current policy for one epoch, filling ``run.buf``.
+    """Run the current policy for ``run.buf.max_size`` steps of each sub-env, filling ``run.buf``.
 
     Each path ends in one of four ways, and the value it bootstraps from says why:
     ``terminated`` (0: nothing comes after a terminal state), ``truncated`` by the
-    env's time limit, ``max_ep_len``, or the end of the epoch (V(s): the
-    episode would have gone on). Only the first three count as finished episodes
-    in EpRet and EpLen.
+    env's time limit or by ``max_ep_len`` (V of the episode's last observation,
+    ``infos["final_obs"]``: the sub-env has already reset), or the end of the
+    rollout (V of the current observation: the episode would have gone on, and
+    goes on in the next rollout of the epoch, if there is one). Only the first
+    three count as finished episodes in EpRet and EpLen.
 
-    The policy acts through a numpy copy of its weights, taken once per epoch:
-    same distribution, a fraction of torch's per-call cost on single observations.
+    The policy acts through a numpy copy of its weights, taken once per rollout,
+    on the N sub-envs' observations at once: same distribution, a fraction of
+    torch's per-call cost on small batches.
     """
-    env, buf, logger = run.env, run.buf, run.logger
+    env, buf, logger, ep = run.env, run.buf, run.logger, run.episodes
     ac = NumpyActorCritic(run.ac, run.rng)
-    # Declare the episode columns up front: an epoch in which no episode
-    # finished then logs NaN for them instead of failing.
-    logger.store(EpRet=[], EpLen=[])
-    obs, _ = env.reset()
-    ep_ret, ep_len = 0.0, 0
-    for t in range(run.local_steps):
-        a, v, logp = ac.step(obs)
-        next_obs, r, terminated, truncated, _ = env.step(a)
-        ep_ret += r
-        ep_len += 1
-        buf.store(obs, a, r, v, logp)
-        obs = next_obs
+    for _ in range(buf.max_size):
+        a, v, logp = ac.step_batch(ep.obs)
+        obs_next, r, terminated, truncated, infos = env.step(a)
+        ep.ret += r
+        ep.len += 1
+        buf.store(ep.obs, a, r, v, logp)
+        ep.obs = obs_next
 
-        episode_over = terminated or truncated or ep_len == run.max_ep_len
-        if episode_over or t == run.local_steps - 1:
-            last_val = 0.0 if terminated else ac.step(obs)[1]
-            buf.finish_path(last_val)
-            if episode_over:
-                logger.store(EpRet=ep_ret, EpLen=ep_len)
-            obs, _ = env.reset()
-            ep_ret, ep_len = 0.0, 0
+        done = terminated | truncated
+        if not done.any():
+            continue
+        ended = np.flatnonzero(done)
+        final_obs = np.stack(infos["final_obs"][ended])
+        # The bootstrap values come from step_batch, whose sampled actions are dropped:
+        # the policy's random stream stays what it was with one env and no batching.
+        # A terminal state's value (which only A2C's data shows, masked) draws nothing.
+        cut = ~terminated[ended]
+        next_vals = ac.value_batch(final_obs)
+        if cut.any():
+            next_vals[cut] = ac.step_batch(final_obs[cut])[1]
+        for i, next_val in zip(ended, next_vals):
+            buf.end_path(i, "terminated" if terminated[i] else "truncated", next_val)
+            logger.store(EpRet=ep.ret[i], EpLen=ep.len[i])
+            ep.ret[i], ep.len[i] = 0.0, 0
+    # The end of the rollout cuts the paths still running.
+    running = np.flatnonzero(ep.len > 0)
+    if len(running):
+        for i, next_val in zip(running, ac.step_batch(ep.obs[running])[1]):
+            buf.end_path(i, "cut", next_val)
     logger.store(VVals=buf.val)
 
 
-def end_epoch(run: Run, epoch: int, extra_columns: tuple[str, ...] = (), measured=None) -> dict:
+def stop_episodes(run: Run) -> None:
+    """Reset the sub-envs whose episodes the epoch's end cut (the next epoch starts afresh)."""
+    running = run.episodes.len > 0
+    if running.any():
+        run.env.reset(options={"reset_mask": running})
+
+
+def end_epoch(
+    run: Run, epoch: int, extra_columns: tuple[str, ...] = (), measured=None, critic: bool = True
+) -> dict:
     """Save model.pt, then log the epoch's row (Spinning Up's columns plus ``extra_columns``).
 
     model.pt holds ``measured``, the weights of the policy that collected this
     epoch, as Spinning Up saves it before its update: so the row's AverageEpRet
     and ``python test.py`` measure the same policy. It is saved before the row
     is written, so a Ctrl-C between the two never leaves progress.txt with an
-    epoch that model.pt lacks.
+    epoch that model.pt lacks. A lab without a critic (``critic=False``: REINFORCE)
+    has no V columns.
     """
     lg = run.logger
     lg.log_tabular("Epoch", epoch)
     lg.log_tabular("EpRet", with_min_and_max=True)
     lg.log_tabular("EpLen", average_only=True)
-    lg.log_tabular("VVals", with_min_and_max=True)
+    if critic:
+        lg.log_tabular("VVals", with_min_and_max=True)
     lg.log_tabular("TotalEnvInteracts", (epoch + 1) * run.steps_per_epoch)
     for key in ("LossPi", "LossV", "DeltaLossPi", "DeltaLossV", "Entropy", "KL", *extra_columns):
-        lg.log_tabular(key, average_only=True)
+        if critic or key not in ("LossV", "DeltaLossV"):
+            lg.log_tabular(key, average_only=True)
     lg.log_tabular("Time", time.time() - run.start_time)
     if proc_id() == 0 and run.output_dir is not None:
         save_checkpoint(
             os.path.join(run.output_dir, "model.pt"),
             run.ac,
             run.ac_kwargs,
-            run.env,
+            SimpleNamespace(
+                observation_space=run.env.single_observation_space,
+                action_space=run.env.single_action_space,
+            ),
             state_dict=measured,
             env_id=run.env_id,
             epoch=epoch,

@@ -11,6 +11,8 @@ generated from ``solutions/<name>.py``) plus a :class:`Lab` declaration in
 - how the loop calls the student's ``update_rule`` once per epoch (``update``),
   and what it carries from one epoch to the next (``initial_state``);
 - the columns it logs beyond the ones every lab logs;
+- which view of the rollout its ``update_rule`` gets (``batch``), whether it
+  has a critic, and how many envs it steps by default;
 - its settings for the grader's learning-curve checks, per env.
 
 Its numbers checks live in the grader, in ``grader/labs/<name>.py``, and its
@@ -59,8 +61,15 @@ def _adam(params, lr):
     return Adam(params, lr=lr, fused=True)
 
 
+def _rmsprop(params, lr):
+    from torch.optim import RMSprop
+
+    # Stable-Baselines3's A2C settings (alpha 0.99, eps 1e-5), as in the A2C paper's code.
+    return RMSprop(params, lr=lr, alpha=0.99, eps=1e-5)
+
+
 # The actor-critic's optimisers: the same in training and in grading.
-OPTIMIZERS = {"adam": _adam}
+OPTIMIZERS = {"adam": _adam, "rmsprop": _rmsprop}
 
 
 @dataclass(frozen=True)
@@ -78,7 +87,8 @@ class Lab:
     update: Callable
     settings: dict[str, Setting]
     functions: tuple[str, ...] = ("loss_pi_fn", "loss_v_fn", "update_rule")
-    # optimiser argument name -> (network of ac, learning-rate setting, kind of OPTIMIZERS)
+    # optimiser argument name -> (network of ac, learning-rate setting, kind of OPTIMIZERS);
+    # the network "ac" is the whole actor-critic, both networks under one optimiser
     optimizers: dict[str, tuple[str, str, str]] = field(
         default_factory=lambda: {
             "pi_optimizer": ("pi", "pi_lr", "adam"),
@@ -86,12 +96,22 @@ class Lab:
         }
     )
     columns: tuple[str, ...] = ()
+    # What update_rule gets (spinup_lite/buffer.py): "flat", every step of the rollout with
+    # GAE advantages and rewards-to-go; "steps", [T, N] steps with how each path ended;
+    # "episodes", the steps of the episodes that ended.
+    batch: str = "flat"
+    critic: bool = True  # False: no V columns in the table
+    num_envs: int = 1  # --num_envs when it is not given
     initial_state: Callable[[dict], dict] = lambda settings: {}
     # env id -> the settings the grader's curve check uses on it, beyond grader.curves.ENVS's
     curves: dict[str, dict] = field(default_factory=dict)
     # results/README.md compares this lab's reference with that lab's, under this note
     compare_with: str | None = None
     results_note: str = ""
+
+    def batch_of(self, buf) -> Callable[[], dict]:
+        """The buffer's method that gives this lab's view of a rollout."""
+        return {"flat": buf.get, "steps": buf.get_steps, "episodes": buf.get_episodes}[self.batch]
 
     def all_settings(self) -> dict[str, Setting]:
         """Every setting of this lab, the loop's first."""
@@ -120,7 +140,7 @@ class LabContractError(TypeError):
 def make_optimizers(lab: Lab, ac, settings: dict) -> dict:
     """``{argument name: optimiser}`` for ``lab``, e.g. ``pi_optimizer`` over ``ac.pi``."""
     return {
-        name: OPTIMIZERS[kind](getattr(ac, net).parameters(), settings[lr])
+        name: OPTIMIZERS[kind]((ac if net == "ac" else getattr(ac, net)).parameters(), settings[lr])
         for name, (net, lr, kind) in lab.optimizers.items()
     }
 

@@ -1,15 +1,24 @@
 """The one training loop that every lab runs; the update inside it is the student's.
 
-for k = 0, 1, 2, ...:
-    collect trajectories D_k by running pi_k in the environment
-    compute rewards-to-go R_t and GAE advantages A_t with the current V
-    update: the lab's update_rule, on D_k (see spinup_lite/algos/<lab>.py)
+for k = 0, 1, 2, ...:                          (one epoch: steps_per_epoch env steps)
+    start every env on a fresh episode
+    for each rollout of the epoch:            (one per epoch, or A2C's n_steps each)
+        collect trajectories D_k by running pi_k in the environment
+        compute rewards-to-go R_t and GAE advantages A_t with the current V
+        update: the lab's update_rule, on D_k (see spinup_lite/algos/<lab>.py)
     log the epoch's row
 """
 
 from __future__ import annotations
 
-from .common import close_run, collect_experience, end_epoch, start_run
+from .common import (
+    close_run,
+    collect_experience,
+    end_epoch,
+    start_episodes,
+    start_run,
+    stop_episodes,
+)
 from .lab import Lab, UpdateContext, old_policy
 
 
@@ -20,6 +29,8 @@ def train(
     hidden_sizes=(32, 32),
     activation: str = "tanh",
     seed: int = 0,
+    num_envs: int | None = None,
+    vector: str = "sync",
     output_dir: str | None = None,
     quiet: bool = False,
     on_epoch=None,
@@ -33,6 +44,9 @@ def train(
         env_id: any Gymnasium id (old ids such as LunarLander-v2 are mapped).
         hidden_sizes, activation: the MLP of both actor and critic.
         seed: seeds torch, numpy, the env's reset and its action space.
+        num_envs, vector: the env copies each process steps together (None: the lab's
+            default, ``lab.num_envs``), and how: ``"sync"`` (one after another) or
+            ``"async"`` (a subprocess each).
         output_dir: where progress.txt, config.json and model.pt go (None: nowhere).
         quiet: don't print the epoch table.
         on_epoch: if given, called as ``on_epoch(epoch, ac)`` after each epoch's update
@@ -47,25 +61,32 @@ def train(
         hidden_sizes=list(hidden_sizes),
         activation=activation,
         seed=seed,
+        num_envs=lab.num_envs if num_envs is None else num_envs,
+        vector=vector,
         output_dir=output_dir,
         quiet=quiet,
         **settings,
     )
-    run = start_run(config)
+    run = start_run(config, rollout_steps=settings.get("n_steps"))
     ctx = UpdateContext.build(lab, run.ac, run.logger, settings)
+    batch = lab.batch_of(run.buf)
     try:
         for epoch in range(settings["epochs"]):
-            collect_experience(run)
-            # The weights model.pt will hold, copied only where there is a model.pt to write.
-            measured = (
-                {k: v.detach().clone() for k, v in run.ac.state_dict().items()}
-                if run.output_dir is not None
-                else None
-            )
-            data = run.buf.get()
-            ctx.pi_old = old_policy(run.ac, data)
-            lab.update(impl, data, ctx)
-            end_epoch(run, epoch, lab.columns, measured)
+            start_episodes(run)
+            for _ in range(run.rollouts_per_epoch):
+                collect_experience(run)
+                # model.pt will hold the policy that collected the epoch's last rollout,
+                # copied only where there is a model.pt to write.
+                measured = (
+                    {k: v.detach().clone() for k, v in run.ac.state_dict().items()}
+                    if run.output_dir is not None
+                    else None
+                )
+                data = batch()
+                ctx.pi_old = old_policy(run.ac, data)
+                lab.update(impl, data, ctx)
+            stop_episodes(run)
+            end_epoch(run, epoch, lab.columns, measured, critic=lab.critic)
             if on_epoch is not None:
                 on_epoch(epoch, run.ac)
     finally:
