@@ -199,13 +199,24 @@ def test_every_way_a_path_ends_bootstraps_right_in_every_sub_env():
     assert sorted(run.logger.epoch_dict["EpRet"]) == [3.0, 3.0, 4.0, 5.0, 5.0]
 
 
-def test_the_next_epoch_starts_every_sub_env_afresh():
+def test_with_several_envs_episodes_run_on_into_the_next_epoch():
     run = mixed_rollout()
     run.buf.get()
     stop_episodes(run)
     start_episodes(run)
     collect_experience(run)
-    assert (run.buf.obs[0, :, 0] == 0).all()
+    # Each env's first observation is where its cut path stopped: clocks 2, 1, 3 and 2.
+    np.testing.assert_allclose(run.buf.obs[0, :, 0], [0.2, 0.1, 0.3, 0.2], atol=1e-6)
+
+
+def test_with_one_env_every_epoch_starts_afresh():
+    run = rollout("ClockForever-v0", steps=7, max_ep_len=5)
+    run.buf.get()
+    assert run.buf.obs[0, 0, 0] == 0
+    stop_episodes(run)
+    start_episodes(run)
+    collect_experience(run)
+    np.testing.assert_allclose(run.buf.obs[:, 0, 0], [0, 0.1, 0.2, 0.3, 0.4, 0, 0.1], atol=1e-6)
 
 
 def test_the_batch_is_flattened_sub_env_by_sub_env():

@@ -144,10 +144,19 @@ class Episodes:
 
 
 def start_episodes(run: Run) -> None:
-    """Start every sub-env on a fresh episode: each epoch starts afresh."""
+    """Start an epoch's episodes.
+
+    With one env per process every epoch starts afresh, as Spinning Up's loop
+    does (and every reference run in results/ was made so). With N envs, each
+    collects only steps_per_epoch / N steps of an epoch, and starting afresh
+    would cut every episode longer than that: their episodes run on from one
+    epoch into the next, and only the first epoch resets them.
+    """
     # Declare the episode columns up front: an epoch in which no episode
     # finished then logs NaN for them instead of failing.
     run.logger.store(EpRet=[], EpLen=[])
+    if run.episodes is not None and run.env.num_envs > 1:
+        return
     obs, _ = run.env.reset()
     n = run.env.num_envs
     run.episodes = Episodes(obs, np.zeros(n), np.zeros(n, dtype=np.int64))
@@ -203,9 +212,10 @@ def collect_experience(run: Run) -> None:
 
 
 def stop_episodes(run: Run) -> None:
-    """Reset the sub-envs whose episodes the epoch's end cut (the next epoch starts afresh)."""
+    """End an epoch's episodes: with one env, reset it if the epoch's end cut its episode
+    (the next epoch starts afresh); with several, they run on."""
     running = run.episodes.len > 0
-    if running.any():
+    if run.env.num_envs == 1 and running.any():
         run.env.reset(options={"reset_mask": running})
 
 
