@@ -168,6 +168,15 @@ def check_before_start(args):
             f"error: --steps_per_epoch {args.steps_per_epoch} does not divide evenly among "
             f"--cpu {args.cpu} × --num_envs {args.num_envs} = {copies} env copies"
         )
+    own = get_lab(args.algo).all_settings()
+    if "n_steps" in own:  # A2C: an epoch is a whole number of rollouts of n_steps
+        n_steps = getattr(args, "n_steps", own["n_steps"].default)
+        per_env = args.steps_per_epoch // copies
+        if n_steps < 1 or per_env % n_steps:
+            sys.exit(
+                f"error: each env's {per_env} steps per epoch do not divide into rollouts of "
+                f"--n_steps {n_steps}"
+            )
     try:
         args.env = resolve_env_id(args.env)
     except UnknownEnvError as exc:

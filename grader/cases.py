@@ -5,6 +5,7 @@ A case is a dict of plain tensors and numbers (it loads with ``weights_only=True
     {"obs_space": {...}, "act_space": {...}, "hidden_sizes": [16, 16],
      "state_dict": {...},                        # the frozen actor-critic
      "data": {"obs", "act", "adv", "logp", "ret"},  # float32 tensors, N rows
+                                                 # (a [T, N] rollout: see _steps_case)
      "old_state_dict": {...}}  # some cases: the old policy that collected the batch
 
 ``build_cases()`` makes them from fixed seeds; ``python -m grader.make_expected``
@@ -33,6 +34,18 @@ def build_ac(case: dict, weights: str = "state_dict") -> MLPActorCritic:
     )
     ac.load_state_dict(case[weights])
     return ac
+
+
+def _packed(obs_space, act_space, ac, data: dict, **extra) -> dict:
+    """A case as stored: the spaces, the frozen network's weights, the batch as float32."""
+    return {
+        "obs_space": space_to_dict(obs_space),
+        "act_space": space_to_dict(act_space),
+        "hidden_sizes": [16, 16],
+        "state_dict": ac.state_dict(),
+        **extra,
+        "data": {k: v.detach().float().contiguous() for k, v in data.items()},
+    }
 
 
 def _case(
@@ -72,13 +85,7 @@ def _case(
         adv = adv_sign * (adv.abs() + 0.1)
     ret = 5 * torch.randn(N, generator=gen) + 2
     data = dict(obs=obs, act=act.float(), adv=adv, logp=logp_old.float(), ret=ret)
-    return {
-        "obs_space": space_to_dict(obs_space),
-        "act_space": space_to_dict(act_space),
-        "hidden_sizes": [16, 16],
-        "state_dict": ac.state_dict(),
-        "data": {k: v.detach().float().contiguous() for k, v in data.items()},
-    }
+    return _packed(obs_space, act_space, ac, data)
 
 
 def _kl_case(obs_space, act_space, seed: int, scale: float = 0.15):
@@ -108,14 +115,54 @@ def _kl_case(obs_space, act_space, seed: int, scale: float = 0.15):
         logp=logp_old,
         ret=5 * torch.randn(N, generator=gen) + 2,
     )
-    return {
-        "obs_space": space_to_dict(obs_space),
-        "act_space": space_to_dict(act_space),
-        "hidden_sizes": [16, 16],
-        "state_dict": ac.state_dict(),
-        "old_state_dict": old.state_dict(),
-        "data": {k: v.detach().float().contiguous() for k, v in data.items()},
-    }
+    return _packed(obs_space, act_space, ac, data, old_state_dict=old.state_dict())
+
+
+# The [T, N] rollouts of the A2C checks: T steps of N envs. Where episodes end in them,
+# per env: (step, terminated) pairs; env 0's episode runs through.
+T_STEPS, N_ENVS = 16, 4
+ENDS = {1: [(4, True), (11, True)], 2: [(7, False)], 3: [(2, True), (9, False)]}
+
+
+def _steps_case(obs_space, act_space, seed: int, ends=ENDS):
+    """A rollout of ``T_STEPS`` steps of ``N_ENVS`` envs from the frozen network ``seed``, laid
+    out as ``GAEBuffer.get_steps()`` gives it, with episodes ending mid-rollout (``ends``).
+
+    ``next_val`` is V of the next step's state inside a path, a fresh value where a
+    path ends (the final state of a truncated episode, or the state after the
+    rollout) and a large one at a terminal state, whose value a correct return masks.
+    """
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    ac = MLPActorCritic(obs_space, act_space, (16, 16))
+    obs = torch.randn(T_STEPS, N_ENVS, obs_space.shape[0], generator=gen)
+    with torch.no_grad():
+        pi, _ = ac.pi(obs)
+        act = pi.sample()
+        logp = ac.pi.log_prob(pi, act)
+        val = ac.v(obs)
+    terminated = torch.zeros(T_STEPS, N_ENVS)
+    done = torch.zeros(T_STEPS, N_ENVS)
+    done[-1] = 1.0
+    next_val = torch.zeros(T_STEPS, N_ENVS)
+    next_val[:-1] = val[1:]
+    next_val[-1] = 3 * torch.randn(N_ENVS, generator=gen)
+    for env, env_ends in ends.items():
+        for t, term in env_ends:
+            done[t, env] = 1.0
+            terminated[t, env] = float(term)
+            next_val[t, env] = (20.0 if term else 0.0) + 3 * torch.randn((), generator=gen)
+    data = dict(
+        obs=obs,
+        act=act.float(),
+        rew=torch.randn(T_STEPS, N_ENVS, generator=gen) + 1.0,
+        val=val,
+        logp=logp,
+        next_val=next_val,
+        terminated=terminated,
+        done=done,
+    )
+    return _packed(obs_space, act_space, ac, data)
 
 
 def _spd_system(n: int, seed: int, condition: float = 30.0) -> dict:
@@ -143,4 +190,7 @@ def build_cases() -> dict[str, dict]:
         "confident": _case(*DISCRETE, seed=3, log_ratio=0.0, confidence=5.0),
         "spd8": _spd_system(8, seed=10),
         "spd20": _spd_system(20, seed=11),
+        "steps_discrete": _steps_case(*DISCRETE, seed=12),
+        "steps_box": _steps_case(*BOX, seed=13),
+        "steps_no_ends": _steps_case(*DISCRETE, seed=14, ends={}),
     }

@@ -174,11 +174,14 @@ def train_command(lab: str, env_id: str, seed: int = 0) -> str:
 
 
 def final_returns(lab: str, env_id: str) -> list[float]:
-    """The last epoch's AverageEpRet of each reference run."""
-    return [
-        float(read_progress(run_dir(env_id, lab, seed) / "progress.txt")["AverageEpRet"][-1])
-        for seed in BAND_SEEDS
-    ]
+    """The last AverageEpRet of each reference run: its last epoch's, or the last epoch's in
+    which an episode ended (with several envs a long episode can span a whole epoch)."""
+    finals = []
+    for seed in BAND_SEEDS:
+        returns = read_progress(run_dir(env_id, lab, seed) / "progress.txt")["AverageEpRet"]
+        ended = returns[np.isfinite(returns)]
+        finals.append(float(ended[-1]) if len(ended) else float("nan"))
+    return finals
 
 
 def comparisons(bands: dict) -> str:

@@ -152,6 +152,10 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
         outputs["info"] = info_floats(result[1], "loss_pi_fn", call["info_keys"])
     elif task["kind"] == "loss_v":
         outputs["loss"] = describe_loss(module.loss_v_fn(data, ac), "loss_v_fn", ac, "v")
+    elif task["kind"] == "returns":
+        fn = task["function"]
+        result = getattr(module, fn)(data, task["gamma"])
+        outputs["vector"] = describe_vector(result, fn, data["rew"].shape)
     elif task["kind"] == "kl":
         outputs["loss"] = describe_loss(module.kl_fn(data, ac, pi_old), "kl_fn", ac, "pi")
     elif task["kind"] == "fvp":

@@ -127,6 +127,7 @@ def test_existing_run_is_never_overwritten_silently(workdir):
         (["--num_envs", "3"], "does not divide evenly among --cpu 1 × --num_envs 3"),
         (["--num_envs", "0"], "--num_envs and --cpu must be at least 1"),
         (["--vector", "threads"], "invalid choice: 'threads'"),
+        (["--algo", "a2c", "--n_steps", "7"], "500 steps per epoch do not divide into rollouts"),
     ],
 )
 def test_bad_vector_env_flags_are_refused_before_anything_starts(workdir, flags, words):

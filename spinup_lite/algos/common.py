@@ -201,7 +201,7 @@ def collect_experience(run: Run) -> None:
             next_vals[cut] = ac.step_batch(final_obs[cut])[1]
         for i, next_val in zip(ended, next_vals):
             buf.end_path(i, "terminated" if terminated[i] else "truncated", next_val)
-            logger.store(EpRet=ep.ret[i], EpLen=ep.len[i])
+            logger.store(EpRet=float(ep.ret[i]), EpLen=int(ep.len[i]))
             ep.ret[i], ep.len[i] = 0.0, 0
     # The end of the rollout cuts the paths still running.
     running = np.flatnonzero(ep.len > 0)
