@@ -18,6 +18,7 @@ import sys
 
 from spinup_lite.actor_critic import ACTIVATIONS
 from spinup_lite.algos import LABS, get_lab, train
+from spinup_lite.algos.common import epoch_layout
 from spinup_lite.algos.lab import LOOP_SETTINGS, LabContractError
 from spinup_lite.envs import VECTOR_MODES, UnknownEnvError, resolve_env_id
 from spinup_lite.impl import (
@@ -158,25 +159,16 @@ def check_before_start(args):
 
     Returns the loaded implementation.
     """
+    lab = get_lab(args.algo)
     if args.num_envs is None:
-        args.num_envs = get_lab(args.algo).num_envs
-    if args.num_envs < 1 or args.cpu < 1:
-        sys.exit("error: --num_envs and --cpu must be at least 1")
-    copies = args.cpu * args.num_envs
-    if args.steps_per_epoch % copies:
-        sys.exit(
-            f"error: --steps_per_epoch {args.steps_per_epoch} does not divide evenly among "
-            f"--cpu {args.cpu} × --num_envs {args.num_envs} = {copies} env copies"
-        )
-    own = get_lab(args.algo).all_settings()
-    if "n_steps" in own:  # A2C: an epoch is a whole number of rollouts of n_steps
-        n_steps = getattr(args, "n_steps", own["n_steps"].default)
-        per_env = args.steps_per_epoch // copies
-        if n_steps < 1 or per_env % n_steps:
-            sys.exit(
-                f"error: each env's {per_env} steps per epoch do not divide into rollouts of "
-                f"--n_steps {n_steps}"
-            )
+        args.num_envs = lab.num_envs
+    own = lab.all_settings()
+    # A2C's epoch is a whole number of rollouts of n_steps; the other labs' is one.
+    n_steps = getattr(args, "n_steps", own["n_steps"].default) if "n_steps" in own else None
+    try:
+        epoch_layout(args.steps_per_epoch, args.cpu, args.num_envs, n_steps)
+    except ValueError as exc:
+        sys.exit(f"error: {exc}")
     try:
         args.env = resolve_env_id(args.env)
     except UnknownEnvError as exc:

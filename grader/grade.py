@@ -119,16 +119,15 @@ def grade(
         )
         verdicts = grade_curves(folder, code_labs, envs, progress)
         graded += [Graded(c, Result(*verdicts[c.name])) for c in CURVE_CHECKS if c.name in verdicts]
-    for notebook in [NOTEBOOKS[lab] for lab in labs if lab in NOTEBOOKS]:
-        if only not in (None, "numbers"):
-            break
-        if HANDOUT.is_file():
-            raise ValueError(
-                f"{notebook.title} is graded by the autograder; its own check cells say "
-                "right or wrong"
-            )
-        verdicts = grade_notebook(notebook, folder)
-        graded += [Graded(c, Result(*verdicts[c.name])) for c in notebook.checks]
+    if only in (None, "numbers"):
+        for notebook in [NOTEBOOKS[lab] for lab in labs if lab in NOTEBOOKS]:
+            if HANDOUT.is_file():
+                raise ValueError(
+                    f"{notebook.title} is graded by the autograder; its own check cells say "
+                    "right or wrong"
+                )
+            verdicts = grade_notebook(notebook, folder)
+            graded += [Graded(c, Result(*verdicts[c.name])) for c in notebook.checks]
     return sorted(graded, key=lambda g: labs.index(g.check.lab))
 
 

@@ -130,7 +130,7 @@ class OneEnv(VectorEnv):
     actions and concatenating the observations through the spaces, copying them),
     which doubles the time of a rollout with a single fast env such as CartPole's
     (``python benchmarks/vector.py``). One env, the default of every run and of
-    the grader, needs none of that. ``tests/test_rollout.py`` steps both side by
+    the grader, needs none of that. ``tests/test_envs.py`` steps both side by
     side and checks that every observation, reward, flag and info agrees.
     """
 

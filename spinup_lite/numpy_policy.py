@@ -1,10 +1,10 @@
 """A numpy copy of an actor-critic, for acting quickly, and for acting without torch.
 
-During an epoch the policy is fixed, and each environment step needs one
-forward pass on one observation (or on N, one per sub-env of a vector env).
-For a network this small, torch spends most of its time on per-call overhead
-(tens of microseconds a step); the same maths in numpy takes a few. So the
-rollout copies the weights once per epoch and acts with
+During a rollout (an epoch, or A2C's n_steps) the policy is fixed, and each
+environment step needs one forward pass on one observation (or on N, one per
+sub-env of a vector env). For a network this small, torch spends most of its
+time on per-call overhead (tens of microseconds a step); the same maths in
+numpy takes a few. So each rollout copies the weights once and acts with
 :class:`NumpyActorCritic`. The samples come from the same distributions as
 ``ac.pi``, and ``tests/test_actor_critic.py`` checks that the log-probs and
 values agree with the torch networks.
@@ -197,4 +197,4 @@ class NumpyActorCritic:
             a, v, logp = self.step(obs[0])
             return np.asarray([a]), np.array([v]), np.array([logp])
         a, logp = self.actor.sample_batch(self.actor.net(obs))
-        return a, self.v_net(obs)[:, 0].astype(np.float64), logp.astype(np.float64)
+        return a, self.value_batch(obs), logp.astype(np.float64)

@@ -69,6 +69,29 @@ class _DeferredCtrlC:
         return num_procs() > 1 and mpi_sum(float(cls.requested)) > 0
 
 
+def epoch_layout(
+    steps_per_epoch: int, procs: int, num_envs: int, n_steps: int | None = None
+) -> tuple[int, int]:
+    """``(steps of each env per epoch, steps of each env per rollout)``, or a ValueError
+    that names the flags when the epoch does not split evenly: among ``procs`` processes
+    × ``num_envs`` envs, then into rollouts of ``n_steps`` (A2C's; None: one rollout)."""
+    if procs < 1 or num_envs < 1:
+        raise ValueError("--num_envs and --cpu must be at least 1")
+    copies = procs * num_envs
+    if steps_per_epoch % copies:
+        raise ValueError(
+            f"--steps_per_epoch {steps_per_epoch} does not divide evenly among "
+            f"--cpu {procs} × --num_envs {num_envs} = {copies} env copies"
+        )
+    per_env = steps_per_epoch // copies
+    if n_steps is not None and (n_steps < 1 or per_env % n_steps):
+        raise ValueError(
+            f"each env's {per_env} steps per epoch do not divide into rollouts of "
+            f"--n_steps {n_steps}"
+        )
+    return per_env, n_steps or per_env
+
+
 def start_run(config: dict, rollout_steps: int | None = None) -> Run:
     """Seed, build the env, the actor-critic, the buffer and the logger from an algorithm's args.
 
@@ -85,11 +108,9 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
     if num_procs() > 1:
         _DeferredCtrlC.install()
     num_envs = config["num_envs"]
-    if config["steps_per_epoch"] % (num_procs() * num_envs):
-        raise ValueError(
-            f"steps_per_epoch ({config['steps_per_epoch']}) must divide evenly "
-            f"among the {num_procs()} processes × {num_envs} envs"
-        )
+    per_env, rollout_steps = epoch_layout(
+        config["steps_per_epoch"], num_procs(), num_envs, rollout_steps
+    )
     seed = config["seed"] + 10000 * proc_id()
     seed_everything(seed)
     env = make_vector_env(
@@ -104,13 +125,6 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
     ac = MLPActorCritic(obs_space, act_space, ac_kwargs["hidden_sizes"], activation)
     sync_params(ac)
 
-    per_env = config["steps_per_epoch"] // (num_procs() * num_envs)
-    rollout_steps = rollout_steps or per_env
-    if per_env % rollout_steps:
-        raise ValueError(
-            f"each env's {per_env} steps per epoch do not divide into rollouts of "
-            f"n_steps = {rollout_steps}"
-        )
     act_shape = () if act_space.shape is None else act_space.shape
     obs_shape = () if obs_space.shape is None else obs_space.shape
     buf = GAEBuffer(
@@ -196,9 +210,11 @@ def collect_experience(run: Run) -> None:
         # the policy's random stream stays what it was with one env and no batching.
         # A terminal state's value (which only A2C's data shows, masked) draws nothing.
         cut = ~terminated[ended]
-        next_vals = ac.value_batch(final_obs)
+        next_vals = np.zeros(len(ended))
         if cut.any():
             next_vals[cut] = ac.step_batch(final_obs[cut])[1]
+        if not cut.all():
+            next_vals[~cut] = ac.value_batch(final_obs[~cut])
         for i, next_val in zip(ended, next_vals):
             buf.end_path(i, "terminated" if terminated[i] else "truncated", next_val)
             logger.store(EpRet=float(ep.ret[i]), EpLen=int(ep.len[i]))

@@ -73,15 +73,12 @@ def train(
     try:
         for epoch in range(settings["epochs"]):
             start_episodes(run)
-            for _ in range(run.rollouts_per_epoch):
+            measured = None
+            for rollout in range(run.rollouts_per_epoch):
                 collect_experience(run)
-                # model.pt will hold the policy that collected the epoch's last rollout,
-                # copied only where there is a model.pt to write.
-                measured = (
-                    {k: v.detach().clone() for k, v in run.ac.state_dict().items()}
-                    if run.output_dir is not None
-                    else None
-                )
+                if rollout == run.rollouts_per_epoch - 1 and run.output_dir is not None:
+                    # model.pt will hold the policy that collected the epoch's last rollout.
+                    measured = {k: v.detach().clone() for k, v in run.ac.state_dict().items()}
                 data = batch()
                 ctx.pi_old = old_policy(run.ac, data)
                 lab.update(impl, data, ctx)
