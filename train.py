@@ -20,7 +20,7 @@ from spinup_lite.actor_critic import ACTIVATIONS
 from spinup_lite.algos import LABS, get_lab, train
 from spinup_lite.algos.common import epoch_layout
 from spinup_lite.algos.lab import LOOP_SETTINGS, LabContractError
-from spinup_lite.envs import VECTOR_MODES, UnknownEnvError, resolve_env_id
+from spinup_lite.envs import VECTOR_MODES, UnknownEnvError, make_env, resolve_env_id
 from spinup_lite.impl import (
     ImplError,
     display_path,
@@ -31,6 +31,7 @@ from spinup_lite.impl import (
 )
 from spinup_lite.logger import MissingLogKeyError
 from spinup_lite.mpi import mpi_fork, proc_id
+from spinup_lite.normalize import check_normalizable
 from spinup_lite.presets import PRESETS
 
 
@@ -110,6 +111,19 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--no_plot", action="store_true", help="don't save or show the learning curve at the end"
     )
+    parser.add_argument(
+        "--progress",
+        choices=("table", "bar"),
+        default="table",
+        help="what the console shows each epoch: Spinning Up's table, or one line with the "
+        "last AverageEpRet and the time left (progress.txt gets the table either way)",
+    )
+    parser.add_argument(
+        "--tensorboard",
+        action="store_true",
+        help="also write every column of the table to <run>/tb for TensorBoard "
+        "(tensorboard --logdir data)",
+    )
     add_setting_flags(parser)
     return parser
 
@@ -118,7 +132,12 @@ def add_setting_flags(parser) -> None:
     """One flag per setting of the loop and of every lab, with each lab's default in its help."""
     loop = parser.add_argument_group("settings of every lab (Spinning Up's defaults)")
     for name, s in LOOP_SETTINGS.items():
-        loop.add_argument(f"--{name}", type=type(s.default), default=s.default, help=s.help)
+        if isinstance(s.default, bool):  # --norm_obs turns it on, --no-norm_obs off
+            loop.add_argument(
+                f"--{name}", action=argparse.BooleanOptionalAction, default=s.default, help=s.help
+            )
+        else:
+            loop.add_argument(f"--{name}", type=type(s.default), default=s.default, help=s.help)
     own = parser.add_argument_group("settings of some labs (each lab's default in brackets)")
     uses: dict[str, list] = {}
     for lab in LABS.values():
@@ -173,6 +192,11 @@ def check_before_start(args):
         args.env = resolve_env_id(args.env)
     except UnknownEnvError as exc:
         sys.exit(f"error: {exc}")
+    if args.norm_obs:
+        try:
+            check_normalizable(make_env(args.env, quiet=True).observation_space)
+        except ValueError as exc:
+            sys.exit(f"error: {exc}")
     try:
         impl = load_impl(args.algo, args.impl)
     except ImplError as exc:
@@ -215,6 +239,8 @@ def algo_kwargs(args) -> dict:
         num_envs=args.num_envs,
         vector=args.vector,
         output_dir=run_dir(args),
+        progress=args.progress,
+        tensorboard=args.tensorboard,
     )
 
 
@@ -300,6 +326,14 @@ def main(argv=None) -> int:
         print(
             f"  model.pt      the trained actor-critic (python test.py --exp_name {args.exp_name})"
         )
+        print(
+            "  model_best.pt the policy of the epoch with the highest AverageEpRet "
+            f"(python test.py --exp_name {args.exp_name} --best)"
+        )
+        if args.tensorboard:
+            print(
+                f"  tb/           TensorBoard's event file (tensorboard --logdir {args.data_dir})"
+            )
         if not args.no_plot:
             png = save_curve(out, show=True)
             print(f"  {os.path.basename(png)}  AverageEpRet against TotalEnvInteracts")

@@ -165,6 +165,30 @@ def _steps_case(obs_space, act_space, seed: int, ends=ENDS):
     return _packed(obs_space, act_space, ac, data)
 
 
+def _episodes_case(obs_space, act_space, seed: int, lengths=(5, 17, 1, 9, 32)):
+    """Whole episodes of the given lengths, one after another, laid out as
+    ``GAEBuffer.get_episodes()`` gives them, from the frozen network ``seed``."""
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    ac = MLPActorCritic(obs_space, act_space, (16, 16))
+    steps = sum(lengths)
+    obs = torch.randn(steps, obs_space.shape[0], generator=gen)
+    with torch.no_grad():
+        pi, _ = ac.pi(obs)
+        act = pi.sample()
+        logp = ac.pi.log_prob(pi, act)
+    episode_end = torch.zeros(steps)
+    episode_end[torch.cumsum(torch.tensor(lengths), 0) - 1] = 1.0
+    data = dict(
+        obs=obs,
+        act=act.float(),
+        rew=torch.randn(steps, generator=gen) + 1.0,
+        logp=logp,
+        episode_end=episode_end,
+    )
+    return _packed(obs_space, act_space, ac, data)
+
+
 def _spd_system(n: int, seed: int, condition: float = 30.0) -> dict:
     """A symmetric positive-definite system ``{"A": [n, n], "b": [n]}`` (float32) whose
     eigenvalues are spread evenly from 1 to ``condition``, for conjugate gradient."""
@@ -193,4 +217,6 @@ def build_cases() -> dict[str, dict]:
         "steps_discrete": _steps_case(*DISCRETE, seed=12),
         "steps_box": _steps_case(*BOX, seed=13),
         "steps_no_ends": _steps_case(*DISCRETE, seed=14, ends={}),
+        "episodes_discrete": _episodes_case(*DISCRETE, seed=15),
+        "episodes_box": _episodes_case(*BOX, seed=16, lengths=(12, 3, 25)),
     }

@@ -305,13 +305,17 @@ def judge_logged(keys):
 # -- checks every lab of this shape has ------------------------------------------------------
 
 
-def shared_checks(lab, grad_tasks, all_tasks, logged, points, update_extra=()) -> list[Check]:
-    """The checks of a loss_pi_fn / loss_v_fn / update_rule lab, with the lab's own points.
+def shared_checks(
+    lab, grad_tasks, all_tasks, logged, points, update_extra=(), critic=True
+) -> list[Check]:
+    """The checks of a loss_pi_fn / loss_v_fn / update_rule lab, with the lab's own points
+    (a lab without a critic has no loss_v_fn, and no ``v*`` points).
 
     ``update_extra`` goes between the parameter check and the logging check.
     """
     updates = ["update:discrete", "update:box"]
-    return [
+    points = {"v": 0, "v_grad": 0, "v_graph": 0, **points}
+    checks = [
         Check(
             f"{lab}/loss_pi/gradients",
             lab,
@@ -386,6 +390,7 @@ def shared_checks(lab, grad_tasks, all_tasks, logged, points, update_extra=()) -
             judge_logged(logged),
         ),
     ]
+    return [c for c in checks if critic or not c.name.startswith(f"{lab}/loss_v")]
 
 
 class _Reads(dict):
@@ -431,13 +436,14 @@ def what_checks_read(checks, expected: dict, must_pass: bool = True) -> dict:
     return out
 
 
-def value_tasks(tasks: dict) -> dict:
-    """``tasks`` plus the two value-loss tasks every lab has; each task gets its ``id``."""
-    tasks = {
-        **tasks,
+def value_tasks(tasks: dict, critic: bool = True) -> dict:
+    """``tasks`` plus the two value-loss tasks of every lab with a critic; each task gets
+    its ``id``."""
+    value = {
         "v:discrete": {"kind": "loss_v", "case": "discrete"},
         "v:box": {"kind": "loss_v", "case": "box"},
     }
+    tasks = {**tasks, **(value if critic else {})}
     for tid, task in tasks.items():
         task["id"] = tid
     return tasks

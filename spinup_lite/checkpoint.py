@@ -7,7 +7,9 @@ A checkpoint (``model.pt``) is a plain dict of tensors, numbers and strings:
      "observation_space": {"type": "Box", "shape": [4], ...},
      "action_space": {"type": "Discrete", "n": 2},
      "env_id": "CartPole-v1", "epoch": 49,
-     "AverageEpRet": 470.2}          # what progress.txt measured for these weights
+     "AverageEpRet": 470.2,          # what progress.txt measured for these weights
+     "settings": {"norm_obs": False, "gamma": 0.99, ...},   # what changes its meaning
+     "obs_norm": None}               # or --norm_obs's {"mean", "var", "count"}
 
 so it loads with ``torch.load(path)`` and its default ``weights_only=True``:
 no pickled classes, nothing that breaks when the code changes. Rebuild the
@@ -73,3 +75,24 @@ def load_actor_critic(path: str) -> tuple[MLPActorCritic, dict]:
     ac.load_state_dict(ckpt["state_dict"])
     ac.eval()
     return ac, ckpt
+
+
+def policy_env(ckpt: dict, render_mode: str | None = None, wrap=None, **make_kwargs):
+    """The env a checkpoint's policy plays, as in training: ``ckpt['env_id']`` (with
+    ``make_kwargs``), cut at training's ``max_ep_len`` where the env's own limit is longer,
+    and, for a ``--norm_obs`` policy, its saved observation statistics applied, frozen.
+    ``wrap(env)``, if given, goes between the env and the normalisation: a perturbation of
+    what the env shows (noise on its observations) or does."""
+    from .envs import make_env
+    from .normalize import frozen_observations
+
+    env = make_env(ckpt["env_id"], render_mode=render_mode, quiet=True, **make_kwargs)
+    max_ep_len = ckpt.get("settings", {}).get("max_ep_len")
+    own = env.spec.max_episode_steps if env.spec is not None else None
+    if max_ep_len is not None and (own is None or max_ep_len < own):
+        from gymnasium.wrappers import TimeLimit
+
+        env = TimeLimit(env, max_ep_len)
+    if wrap is not None:
+        env = wrap(env)
+    return frozen_observations(env, ckpt.get("obs_norm"))

@@ -1,4 +1,5 @@
-"""The epoch logger: Spinning Up's console table, progress.txt and config.json.
+"""The epoch logger: Spinning Up's console table, progress.txt and config.json (and, when
+asked, a one-line progress bar instead of the table, and TensorBoard's event file).
 
 During an epoch, code calls ``logger.store(Key=value)`` any number of times.
 At the end of the epoch, ``logger.log_tabular("Key", ...)`` reduces what was
@@ -45,10 +46,24 @@ class EpochLogger:
 
     Args:
         output_dir: where ``progress.txt`` and ``config.json`` go; None logs to the console only.
-        quiet: don't print the table (the file is still written).
+        quiet: print nothing each epoch (the file is still written).
+        progress: ``"table"``, the whole table each epoch; ``"bar"``, one line (tqdm's) with
+            the last AverageEpRet and the time left, for long runs.
+        tensorboard: also write each row to ``<output_dir>/tb`` (``torch.utils.tensorboard``),
+            one scalar per column at step TotalEnvInteracts.
+        epochs: how many rows the run will write (the bar's length).
     """
 
-    def __init__(self, output_dir: str | None = None, quiet: bool = False):
+    def __init__(
+        self,
+        output_dir: str | None = None,
+        quiet: bool = False,
+        progress: str = "table",
+        tensorboard: bool = False,
+        epochs: int | None = None,
+    ):
+        if progress not in ("table", "bar"):
+            raise ValueError(f"progress must be 'table' or 'bar', not {progress!r}")
         self.output_dir = output_dir
         self.quiet = quiet
         self.is_root = proc_id() == 0
@@ -56,9 +71,21 @@ class EpochLogger:
         self.row: dict[str, float] = {}
         self.headers: list[str] | None = None
         self.output_file = None
+        self.bar = None
+        self.writer = None
         if self.is_root and output_dir is not None:
             os.makedirs(output_dir, exist_ok=True)
             self.output_file = open(os.path.join(output_dir, "progress.txt"), "w")  # noqa: SIM115
+        if self.is_root and progress == "bar" and not quiet:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=epochs, unit="epoch", dynamic_ncols=True)
+        if self.is_root and tensorboard:
+            if output_dir is None:
+                raise ValueError("tensorboard needs an output_dir to write its event file to")
+            from torch.utils.tensorboard import SummaryWriter
+
+            self.writer = SummaryWriter(os.path.join(output_dir, "tb"))
 
     # -- writing -----------------------------------------------------------------------
     def save_config(self, config: dict) -> None:
@@ -122,17 +149,32 @@ class EpochLogger:
         if missing:
             raise KeyError(f"columns {missing} were not logged this epoch")
         if self.is_root:
-            if not self.quiet:
+            if self.bar is not None:
+                shown = {k: f"{row[k]:.4g}" for k in ("AverageEpRet", "EpLen") if k in row}
+                self.bar.set_postfix(shown, refresh=False)
+                self.bar.update(1)
+            elif not self.quiet:
                 print(format_table(row), flush=True)
             if self.output_file is not None:
                 self.output_file.write("\t".join(f"{row[k]:.6g}" for k in self.headers) + "\n")
                 self.output_file.flush()
+            if self.writer is not None:
+                step = int(row.get("TotalEnvInteracts", row.get("Epoch", 0)))
+                for key, value in row.items():
+                    self.writer.add_scalar(key, value, global_step=step)
+                self.writer.flush()
         return row
 
     def close(self) -> None:
         if self.output_file is not None:
             self.output_file.close()
             self.output_file = None
+        if self.bar is not None:
+            self.bar.close()
+            self.bar = None
+        if self.writer is not None:
+            self.writer.close()
+            self.writer = None
 
 
 def format_table(row: dict[str, float]) -> str:

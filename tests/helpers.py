@@ -41,3 +41,25 @@ def run_script(*args, cwd, timeout=300, check=None) -> subprocess.CompletedProce
             f"--- stdout\n{result.stdout[-3000:]}\n--- stderr\n{result.stderr[-3000:]}"
         )
     return result
+
+
+def register_offset_cartpole():
+    """Register ``OffsetCartPole-v0``: CartPole whose observations sit far from 0, so that a
+    policy trained on normalised observations and fed raw ones sees every input saturated.
+    Returns the offset."""
+    import gymnasium as gym
+    import numpy as np
+
+    offset = np.array([50.0, -30.0, 20.0, 40.0], dtype=np.float32)
+
+    def make(**kwargs):
+        env = gym.make("CartPole-v1", **kwargs)
+        space = gym.spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float32)
+        shift = lambda o: (o + offset).astype(np.float32)  # noqa: E731
+        return gym.wrappers.TransformObservation(env, shift, space)
+
+    if "OffsetCartPole-v0" not in gym.registry:
+        gym.register(
+            "OffsetCartPole-v0", entry_point=make, max_episode_steps=500, reward_threshold=475.0
+        )
+    return offset

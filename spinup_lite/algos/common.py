@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import random
+import shutil
 import signal
 import time
 from dataclasses import dataclass, field
@@ -18,6 +19,7 @@ from ..checkpoint import save_checkpoint
 from ..envs import make_vector_env, sub_env_seeds
 from ..logger import EpochLogger
 from ..mpi import mpi_sum, num_procs, proc_id, sync_params
+from ..normalize import ObsNormalizer, RewardScaler, check_normalizable
 from ..numpy_policy import NumpyActorCritic
 
 
@@ -45,7 +47,11 @@ class Run:
     rollouts_per_epoch: int
     output_dir: str | None
     rng: np.random.Generator
+    obs_norm: ObsNormalizer | None = None  # --norm_obs
+    reward_scale: RewardScaler | None = None  # --norm_reward
+    settings: dict = field(default_factory=dict)  # the flags that model.pt records
     episodes: Episodes | None = None  # from start_episodes
+    best_ret: float = -np.inf  # the highest AverageEpRet so far: model_best.pt's
     start_time: float = field(default_factory=time.time)
     history: list = field(default_factory=list)
 
@@ -119,6 +125,8 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
     env.reset(seed=sub_env_seeds(seed, num_envs))  # later resets continue these RNG streams
     env.action_space.seed(seed)
     obs_space, act_space = env.single_observation_space, env.single_action_space
+    if config.get("norm_obs"):
+        check_normalizable(obs_space)
 
     ac_kwargs = {"hidden_sizes": list(config["hidden_sizes"]), "activation": config["activation"]}
     activation = ACTIVATIONS[config["activation"]]
@@ -131,7 +139,13 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
         obs_shape, act_shape, rollout_steps * num_envs, config["gamma"], config["lam"], num_envs
     )
 
-    logger = EpochLogger(config["output_dir"], quiet=config["quiet"])
+    logger = EpochLogger(
+        config["output_dir"],
+        quiet=config["quiet"],
+        progress=config.get("progress", "table"),
+        tensorboard=config.get("tensorboard", False),
+        epochs=config.get("epochs"),
+    )
     logger.save_config({**config, "num_procs": num_procs()})
     return Run(
         env,
@@ -144,7 +158,14 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
         per_env // rollout_steps,
         config["output_dir"],
         rng=np.random.default_rng(seed),
+        obs_norm=ObsNormalizer(obs_shape) if config.get("norm_obs") else None,
+        reward_scale=RewardScaler(num_envs, config["gamma"]) if config.get("norm_reward") else None,
+        settings={k: config[k] for k in RECORDED_SETTINGS if k in config},
     )
+
+
+# The settings that change what a saved policy means, recorded in model.pt beside config.json.
+RECORDED_SETTINGS = ("norm_obs", "norm_reward", "anneal_lr", "ent_coef", "gamma", "max_ep_len")
 
 
 @dataclass
@@ -190,22 +211,29 @@ def collect_experience(run: Run) -> None:
     The policy acts through a numpy copy of its weights, taken once per rollout,
     on the N sub-envs' observations at once: same distribution, a fraction of
     torch's per-call cost on small batches.
+
+    With ``--norm_obs`` the policy, the buffer and the bootstrap values all see
+    normalised observations (each step's are counted into the statistics first);
+    with ``--norm_reward`` the buffer gets scaled rewards. EpRet is always the
+    env's own return.
     """
     env, buf, logger, ep = run.env, run.buf, run.logger, run.episodes
     ac = NumpyActorCritic(run.ac, run.rng)
+    seen = run.obs_norm or (lambda obs, update=True: obs)  # what the policy sees
     for _ in range(buf.max_size):
-        a, v, logp = ac.step_batch(ep.obs)
+        obs = seen(ep.obs)
+        a, v, logp = ac.step_batch(obs)
         obs_next, r, terminated, truncated, infos = env.step(a)
         ep.ret += r
         ep.len += 1
-        buf.store(ep.obs, a, r, v, logp)
+        done = terminated | truncated
+        buf.store(obs, a, r if run.reward_scale is None else run.reward_scale(r, done), v, logp)
         ep.obs = obs_next
 
-        done = terminated | truncated
         if not done.any():
             continue
         ended = np.flatnonzero(done)
-        final_obs = np.stack(infos["final_obs"][ended])
+        final_obs = seen(np.stack(infos["final_obs"][ended]), update=False)
         # The bootstrap values come from step_batch, whose sampled actions are dropped:
         # the policy's random stream stays what it was with one env and no batching.
         # A terminal state's value (which only A2C's data shows, masked) draws nothing.
@@ -222,7 +250,7 @@ def collect_experience(run: Run) -> None:
     # The end of the rollout cuts the paths still running.
     running = np.flatnonzero(ep.len > 0)
     if len(running):
-        for i, next_val in zip(running, ac.step_batch(ep.obs[running])[1]):
+        for i, next_val in zip(running, ac.step_batch(seen(ep.obs[running], update=False))[1]):
             buf.end_path(i, "cut", next_val)
     logger.store(VVals=buf.val)
 
@@ -244,9 +272,13 @@ def end_epoch(
     epoch, as Spinning Up saves it before its update: so the row's AverageEpRet
     and ``python test.py`` measure the same policy. It is saved before the row
     is written, so a Ctrl-C between the two never leaves progress.txt with an
-    epoch that model.pt lacks. A lab without a critic (``critic=False``: REINFORCE)
-    has no V columns.
+    epoch that model.pt lacks. model_best.pt is the same for the epoch with the
+    highest AverageEpRet so far. Both hold the observation statistics of
+    ``--norm_obs``, pooled over the processes. A lab without a critic
+    (``critic=False``: REINFORCE) has no V columns.
     """
+    if run.obs_norm is not None:
+        run.obs_norm.sync()
     lg = run.logger
     lg.log_tabular("Epoch", epoch)
     lg.log_tabular("EpRet", with_min_and_max=True)
@@ -259,24 +291,39 @@ def end_epoch(
             lg.log_tabular(key, average_only=True)
     lg.log_tabular("Time", time.time() - run.start_time)
     if proc_id() == 0 and run.output_dir is not None:
-        save_checkpoint(
-            os.path.join(run.output_dir, "model.pt"),
-            run.ac,
-            run.ac_kwargs,
-            SimpleNamespace(
-                observation_space=run.env.single_observation_space,
-                action_space=run.env.single_action_space,
-            ),
-            state_dict=measured,
-            env_id=run.env_id,
-            epoch=epoch,
-            AverageEpRet=lg.row["AverageEpRet"],
-        )
+        save_policies(run, epoch, measured, lg.row["AverageEpRet"])
     row = lg.dump_tabular()
     run.history.append(row)
     if _DeferredCtrlC.stop_now():
         raise KeyboardInterrupt
     return row
+
+
+def save_policies(run: Run, epoch: int, measured, ep_ret: float) -> None:
+    """model.pt, and model_best.pt when ``ep_ret`` beats every earlier epoch's."""
+    path = os.path.join(run.output_dir, "model.pt")
+    save_checkpoint(
+        path,
+        run.ac,
+        run.ac_kwargs,
+        SimpleNamespace(
+            observation_space=run.env.single_observation_space,
+            action_space=run.env.single_action_space,
+        ),
+        state_dict=measured,
+        env_id=run.env_id,
+        epoch=epoch,
+        AverageEpRet=ep_ret,
+        settings=run.settings,
+        obs_norm=None if run.obs_norm is None else run.obs_norm.state_dict(),
+    )
+    if ep_ret > run.best_ret:  # NaN (no episode ended) never is
+        run.best_ret = ep_ret
+        shutil.copyfile(path, os.path.join(run.output_dir, "model_best.pt.tmp"))
+        os.replace(
+            os.path.join(run.output_dir, "model_best.pt.tmp"),
+            os.path.join(run.output_dir, "model_best.pt"),
+        )
 
 
 def close_run(run: Run) -> None:

@@ -38,7 +38,7 @@ if TYPE_CHECKING:
 class Setting:
     """One setting of a lab: its default and a line of help for ``train.py --help``."""
 
-    default: float | int
+    default: float | int | bool
     help: str
 
 
@@ -52,6 +52,13 @@ LOOP_SETTINGS = {
     "vf_lr": Setting(1e-3, "learning rate of the value function's Adam optimiser"),
     "train_v_iters": Setting(80, "value-function gradient steps per epoch"),
     "max_ep_len": Setting(1000, "episodes are cut (and bootstrapped from V) after this many steps"),
+    # Opt-in practice of PPO on continuous control (spinup_lite/normalize.py); all off by
+    # default, so that every lab's numbers stay Spinning Up's.
+    "norm_obs": Setting(
+        False, "normalise observations by their running mean and std (saved in model.pt)"
+    ),
+    "norm_reward": Setting(False, "scale rewards by the running std of the discounted return"),
+    "anneal_lr": Setting(False, "decay every learning rate linearly to 0 over the run's updates"),
 }
 
 
@@ -143,6 +150,15 @@ def make_optimizers(lab: Lab, ac, settings: dict) -> dict:
         name: OPTIMIZERS[kind]((ac if net == "ac" else getattr(ac, net)).parameters(), settings[lr])
         for name, (net, lr, kind) in lab.optimizers.items()
     }
+
+
+def anneal_learning_rates(lab: Lab, ctx, settings: dict, frac: float) -> None:
+    """``--anneal_lr``: set each optimiser's learning rate to its setting × ``frac``, the
+    fraction of the run's updates still to come (1 for the first, 1/updates for the last:
+    CleanRL's schedule)."""
+    for arg, (_net, lr_setting, _kind) in lab.optimizers.items():
+        for group in getattr(ctx, arg).param_groups:
+            group["lr"] = frac * settings[lr_setting]
 
 
 def old_policy(ac, data: dict) -> torch.distributions.Distribution:

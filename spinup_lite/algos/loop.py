@@ -3,6 +3,7 @@
 for k = 0, 1, 2, ...:                          (one epoch: steps_per_epoch env steps)
     start every env on a fresh episode
     for each rollout of the epoch:            (one per epoch, or A2C's n_steps each)
+        (--anneal_lr: every learning rate is its setting × the fraction of updates left)
         collect trajectories D_k by running pi_k in the environment
         compute rewards-to-go R_t and GAE advantages A_t with the current V
         update: the lab's update_rule, on D_k (see spinup_lite/algos/<lab>.py)
@@ -19,7 +20,7 @@ from .common import (
     start_run,
     stop_episodes,
 )
-from .lab import Lab, UpdateContext, old_policy
+from .lab import Lab, UpdateContext, anneal_learning_rates, old_policy
 
 
 def train(
@@ -33,6 +34,8 @@ def train(
     vector: str = "sync",
     output_dir: str | None = None,
     quiet: bool = False,
+    progress: str = "table",
+    tensorboard: bool = False,
     on_epoch=None,
     **settings,
 ) -> list[dict]:
@@ -47,8 +50,11 @@ def train(
         num_envs, vector: the env copies each process steps together (None: the lab's
             default, ``lab.num_envs``), and how: ``"sync"`` (one after another) or
             ``"async"`` (a subprocess each).
-        output_dir: where progress.txt, config.json and model.pt go (None: nowhere).
+        output_dir: where progress.txt, config.json, model.pt and model_best.pt go
+            (None: nowhere).
         quiet: don't print the epoch table.
+        progress: ``"table"`` prints the table each epoch; ``"bar"`` one line with an ETA.
+        tensorboard: also write the table to ``<output_dir>/tb`` for TensorBoard.
         on_epoch: if given, called as ``on_epoch(epoch, ac)`` after each epoch's update
             (the grader saves snapshots of the policy with it).
         settings: the lab's settings (``lab.all_settings()``); the rest keep their defaults.
@@ -65,16 +71,22 @@ def train(
         vector=vector,
         output_dir=output_dir,
         quiet=quiet,
+        progress=progress,
+        tensorboard=tensorboard,
         **settings,
     )
     run = start_run(config, rollout_steps=settings.get("n_steps"))
     ctx = UpdateContext.build(lab, run.ac, run.logger, settings)
     batch = lab.batch_of(run.buf)
+    updates = settings["epochs"] * run.rollouts_per_epoch
     try:
         for epoch in range(settings["epochs"]):
             start_episodes(run)
             measured = None
             for rollout in range(run.rollouts_per_epoch):
+                if settings["anneal_lr"]:
+                    done = epoch * run.rollouts_per_epoch + rollout
+                    anneal_learning_rates(lab, ctx, settings, 1.0 - done / updates)
                 collect_experience(run)
                 if rollout == run.rollouts_per_epoch - 1 and run.output_dir is not None:
                     # model.pt will hold the policy that collected the epoch's last rollout.

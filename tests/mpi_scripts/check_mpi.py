@@ -1,4 +1,5 @@
-"""Run under ``mpiexec -n 2``: checks the MPI helpers and the buffer's pooled normalisation.
+"""Run under ``mpiexec -n 2``: checks the MPI helpers, the buffer's pooled normalisation and
+--norm_obs's pooled statistics.
 
 Exits non-zero (with a message) on the first failed check, in any process.
 """
@@ -17,6 +18,7 @@ from spinup_lite.mpi import (
     proc_id,
     sync_params,
 )
+from spinup_lite.normalize import ObsNormalizer
 
 
 def check(cond, msg):
@@ -64,5 +66,14 @@ for p in net.parameters():
 mpi_avg_grads(net)
 check(
     all(torch.allclose(p.grad, torch.full_like(p, 1.5)) for p in net.parameters()), "mpi_avg_grads"
+)
+
+# --norm_obs: each process counts its own observations, and sync pools them.
+norm = ObsNormalizer((1,))
+norm(np.array([[0.0], [2.0]]) if rank == 0 else np.array([[4.0], [6.0]]))
+norm.sync()
+check(
+    np.allclose(norm.rms.mean, 3.0, rtol=1e-3) and np.allclose(norm.rms.var, 5.0, rtol=1e-3),
+    f"pooled observation statistics: {norm.rms.mean}, {norm.rms.var}",
 )
 print(f"rank {rank}: ok", flush=True)
