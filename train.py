@@ -59,9 +59,10 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--hid",
         nargs="+",
-        default=["32", "32"],
         metavar="N",
-        help="hidden layer widths of actor and critic: --hid 64 64 or --hid [64,64]",
+        default=argparse.SUPPRESS,
+        help="hidden layer widths of actor and critic: --hid 64 64 or --hid [64,64] "
+        "(default: the lab's; 32 32 for most)",
     )
     parser.add_argument(
         "--act",
@@ -130,19 +131,32 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_setting_flags(parser) -> None:
     """One flag per setting of the loop and of every lab, with each lab's default in its help."""
-    loop = parser.add_argument_group("settings of every lab (Spinning Up's defaults)")
+    loop = parser.add_argument_group(
+        "settings of every lab (Spinning Up's defaults, unless a lab has its own)"
+    )
     for name, s in LOOP_SETTINGS.items():
+        own = [
+            f"{lab.name} {lab.settings[name].default}"
+            for lab in LABS.values()
+            if name in lab.settings
+        ]
+        text = f"{s.help} (default: {s.default}" + "".join(f"; {o}" for o in own) + ")"
+        # SUPPRESS: a flag that was not given takes the chosen lab's default (parse_args).
         if isinstance(s.default, bool):  # --norm_obs turns it on, --no-norm_obs off
             loop.add_argument(
-                f"--{name}", action=argparse.BooleanOptionalAction, default=s.default, help=s.help
-            )
+                f"--{name}", action=argparse.BooleanOptionalAction, default=argparse.SUPPRESS,
+                help=text,
+            )  # fmt: skip
         else:
-            loop.add_argument(f"--{name}", type=type(s.default), default=s.default, help=s.help)
+            loop.add_argument(
+                f"--{name}", type=type(s.default), default=argparse.SUPPRESS, help=text
+            )
     own = parser.add_argument_group("settings of some labs (each lab's default in brackets)")
     uses: dict[str, list] = {}
     for lab in LABS.values():
         for name, s in lab.settings.items():
-            uses.setdefault(name, []).append((lab.name, s))
+            if name not in LOOP_SETTINGS:  # a lab's own default for one: in the loop's group
+                uses.setdefault(name, []).append((lab.name, s))
     for name, by_lab in uses.items():
         helps = {s.help for _, s in by_lab}
         text = (
@@ -263,6 +277,12 @@ def parse_args(argv=None):
             preset["hid"] = [str(n) for n in preset.pop("hidden_sizes")]
         parser.set_defaults(**preset)
         args = parser.parse_args(argv)
+    lab = get_lab(args.algo)
+    for name, s in lab.all_settings().items():
+        if name in LOOP_SETTINGS and not hasattr(args, name):
+            setattr(args, name, s.default)
+    if getattr(args, "hid", None) is None:
+        args.hid = [str(n) for n in lab.network.get("hidden_sizes", (32, 32))]
     return args
 
 

@@ -64,11 +64,23 @@ class MLP(nn.Module):
         return x
 
 
+def orthogonal_init(mlp: MLP, last_gain: float) -> None:
+    """Orthogonal weights (gain √2, ``last_gain`` for the output layer) and zero biases."""
+    for i, layer in enumerate(mlp.layers):
+        last = i == len(mlp.layers) - 1
+        nn.init.orthogonal_(layer.weight, gain=last_gain if last else 2**0.5)
+        nn.init.zeros_(layer.bias)
+
+
 class Actor(nn.Module):
     def distribution(self, obs: torch.Tensor) -> torch.distributions.Distribution:
         raise NotImplementedError
 
     def log_prob(self, pi, act: torch.Tensor) -> torch.Tensor:
+        raise NotImplementedError
+
+    def entropy(self, pi) -> torch.Tensor:
+        """The entropy of the whole action, ``[N]``: a Box action's dimensions summed."""
         raise NotImplementedError
 
     def forward(self, obs, act=None):
@@ -91,17 +103,20 @@ class CategoricalActor(Actor):
     def log_prob(self, pi, act):
         return pi.log_prob(act)  # act: [N] action indices -> [N]
 
+    def entropy(self, pi):
+        return pi.entropy()
+
 
 class GaussianActor(Actor):
     """Box actions: a diagonal Gaussian whose mean comes from the network.
 
     The log standard deviation is a learned vector that does not depend on the
-    state, initialised at -0.5 (std ≈ 0.61), as in Spinning Up.
+    state, initialised at -0.5 (std ≈ 0.61), as in Spinning Up (CleanRL: 0).
     """
 
-    def __init__(self, obs_in, act_dim, hidden_sizes, activation, one_hot=None):
+    def __init__(self, obs_in, act_dim, hidden_sizes, activation, one_hot=None, log_std=-0.5):
         super().__init__()
-        self.log_std = nn.Parameter(torch.full((act_dim,), -0.5))
+        self.log_std = nn.Parameter(torch.full((act_dim,), float(log_std)))
         self.mu_net = MLP([obs_in, *hidden_sizes, act_dim], activation, one_hot)
 
     def distribution(self, obs):
@@ -109,6 +124,9 @@ class GaussianActor(Actor):
 
     def log_prob(self, pi, act):
         return pi.log_prob(act).sum(axis=-1)  # independent dimensions: [N, act_dim] -> [N]
+
+    def entropy(self, pi):
+        return pi.entropy().sum(axis=-1)
 
 
 class Critic(nn.Module):
@@ -128,16 +146,38 @@ class MLPActorCritic(nn.Module):
         action_space: the env's action space (Discrete, or Box of one dimension).
         hidden_sizes: widths of the hidden layers, shared by actor and critic.
         activation: an ``nn.Module`` class such as ``nn.Tanh``.
+        init: ``"default"``, PyTorch's own (Spinning Up's), or ``"orthogonal"``, the
+            PPO implementations' (OpenAI Baselines, CleanRL, SB3): orthogonal weights
+            with gain √2 and zero biases, the policy's last layer with gain 0.01 (its
+            first actions are near uniform, or near the Gaussian's centre), the
+            critic's with gain 1.
+        log_std: where a Gaussian policy's log standard deviation starts.
     """
 
-    def __init__(self, observation_space, action_space, hidden_sizes=(32, 32), activation=nn.Tanh):
+    def __init__(
+        self,
+        observation_space,
+        action_space,
+        hidden_sizes=(32, 32),
+        activation=nn.Tanh,
+        init: str = "default",
+        log_std: float = -0.5,
+    ):
         super().__init__()
         obs_in, one_hot = observation_input(observation_space)
         hidden_sizes = tuple(int(h) for h in hidden_sizes)
         head, act_size = action_output(action_space)
-        actor = CategoricalActor if head == "discrete" else GaussianActor
-        self.pi = actor(obs_in, act_size, hidden_sizes, activation, one_hot)
+        if head == "discrete":
+            self.pi = CategoricalActor(obs_in, act_size, hidden_sizes, activation, one_hot)
+        else:
+            self.pi = GaussianActor(obs_in, act_size, hidden_sizes, activation, one_hot, log_std)
         self.v = Critic(obs_in, hidden_sizes, activation, one_hot)
+        if init == "orthogonal":
+            net = self.pi.logits_net if head == "discrete" else self.pi.mu_net
+            orthogonal_init(net, last_gain=0.01)
+            orthogonal_init(self.v.v_net, last_gain=1.0)
+        elif init != "default":
+            raise ValueError(f"init must be 'default' or 'orthogonal', not {init!r}")
 
     def step(self, obs):
         """Sample an action for one observation (or a batch), as numpy: ``(a, v, logp_a)``."""

@@ -23,7 +23,10 @@ Three views of the same steps, one per kind of lab (``Lab.batch``):
 - :meth:`GAEBuffer.get_steps`: ``[T, N]``, with how each path ended, for a lab
   that bootstraps its own returns (A2C's n-step returns);
 - :meth:`GAEBuffer.get_episodes`: only the steps of episodes that ended, for
-  Monte-Carlo returns with no critic (REINFORCE).
+  Monte-Carlo returns with no critic (REINFORCE);
+- :meth:`GAEBuffer.get_gae`: every step with its raw GAE advantage and the
+  λ-return ``adv + val`` as the critic's target, for PPO as CleanRL and SB3 run
+  it (minibatches normalise their own advantages).
 """
 
 from __future__ import annotations
@@ -175,6 +178,22 @@ class GAEBuffer:
         out = {k: torch.tensor(by_env(v)[keep], dtype=torch.float32) for k, v in data.items()}
         self._clear_ends()
         return out
+
+    def get_gae(self) -> dict[str, torch.Tensor]:
+        """Return every step, flattened as :meth:`get` does, and empty the buffer: the GAE
+        advantages as they are (not normalised), the λ-return target ``ret = adv + val``
+        (the critic's target in CleanRL and SB3, where :meth:`get`'s is the reward-to-go),
+        and ``val``, V(s_t) when the step was taken (for a clipped value loss).
+
+        ``obs [B, *obs_shape]``, ``act [B, *act_shape]``, ``adv, ret, val, logp [B]``.
+        """
+        self._take()
+        self._clear_ends()
+        data = dict(
+            obs=self.obs, act=self.act, adv=self.adv, ret=self.adv + self.val, val=self.val,
+            logp=self.logp,
+        )  # fmt: skip
+        return {k: torch.tensor(by_env(v), dtype=torch.float32) for k, v in data.items()}
 
     def get(self) -> dict[str, torch.Tensor]:
         """Return the epoch's data and empty the buffer.

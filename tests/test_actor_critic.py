@@ -207,3 +207,33 @@ def test_deterministic_act_takes_the_most_likely_action():
     obs = np.ones(4, np.float32)
     mean = ac.pi(torch.as_tensor(obs))[0].mean.detach().numpy()
     np.testing.assert_allclose(ac.act(obs, deterministic=True), mean, rtol=1e-6)
+
+
+def test_orthogonal_init_is_the_ppo_implementations_and_the_default_is_pytorchs():
+    obs, act = spaces.Box(-1, 1, (64,)), spaces.Box(-1, 1, (3,))
+    torch.manual_seed(0)
+    ac = MLPActorCritic(obs, act, (64, 64), init="orthogonal", log_std=0.0)
+    hidden = ac.pi.mu_net.layers[1].weight.detach()  # 64 × 64: orthogonal, gain √2
+    torch.testing.assert_close(hidden @ hidden.T, 2.0 * torch.eye(64), atol=1e-4, rtol=0)
+    last = ac.pi.mu_net.layers[-1].weight.detach()  # 3 × 64: orthonormal rows × 0.01
+    torch.testing.assert_close(last @ last.T, 1e-4 * torch.eye(3), atol=1e-7, rtol=0)
+    v_last = ac.v.v_net.layers[-1].weight.detach()
+    assert torch.linalg.norm(v_last).item() == pytest.approx(1.0, rel=1e-5)
+    assert all((layer.bias == 0).all() for layer in ac.pi.mu_net.layers)
+    assert (ac.pi.log_std == 0).all()
+    # The default is PyTorch's own initialisation and Spinning Up's log-std, unchanged.
+    torch.manual_seed(0)
+    plain = MLPActorCritic(obs, act, (64, 64))
+    assert (plain.pi.log_std == -0.5).all() and (plain.pi.mu_net.layers[0].bias != 0).any()
+    with pytest.raises(ValueError, match="orthogonal"):
+        MLPActorCritic(obs, act, init="xavier")
+
+
+def test_the_entropy_of_a_whole_action_sums_a_boxs_dimensions():
+    ac = MLPActorCritic(spaces.Box(-1, 1, (3,)), spaces.Box(-1, 1, (2,)), (8,))
+    pi, _ = ac.pi(torch.zeros(5, 3))
+    torch.testing.assert_close(ac.pi.entropy(pi), pi.entropy().sum(-1))
+    assert ac.pi.entropy(pi).shape == (5,)
+    discrete = MLPActorCritic(spaces.Box(-1, 1, (3,)), spaces.Discrete(4), (8,))
+    pi, _ = discrete.pi(torch.zeros(5, 3))
+    torch.testing.assert_close(discrete.pi.entropy(pi), pi.entropy())

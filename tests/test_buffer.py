@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 import torch
 
-from spinup_lite.buffer import GAEBuffer, discount_cumsum
+from spinup_lite.buffer import GAEBuffer, by_env, discount_cumsum
 
 
 def test_discount_cumsum_by_hand():
@@ -139,6 +139,18 @@ def test_the_episodes_view_drops_the_paths_the_rollout_cut():
     np.testing.assert_allclose(data["obs"][:, 0], [0, 0, 1])
     np.testing.assert_allclose(data["episode_end"], [1, 0, 1])
     assert set(data) == {"obs", "act", "rew", "logp", "episode_end"}
+
+
+def test_the_gae_view_has_raw_advantages_and_the_lambda_return_target():
+    buf = two_env_rollout()
+    adv, val = by_env(buf.adv.copy()), by_env(buf.val.copy())
+    data = buf.get_gae()
+    # Not normalised: sub-env 0's terminated step 0 has δ = 1 − 1 = 0, its last 1 + 0.5·5 − 3.
+    np.testing.assert_allclose(data["adv"], adv)
+    np.testing.assert_allclose(data["adv"][[0, 2]], [0.0, 1 + 0.5 * 5 - 3])
+    np.testing.assert_allclose(data["ret"], adv + val)
+    np.testing.assert_allclose(data["val"], [1, 2, 3, 10, 20, 30])
+    assert set(data) == {"obs", "act", "adv", "ret", "val", "logp"}
 
 
 def test_each_view_starts_the_next_rollout_clean():

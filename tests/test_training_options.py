@@ -204,3 +204,35 @@ def test_norm_obs_on_a_discrete_observation_space_is_a_clear_error(tmp_path, cap
     with pytest.raises(SystemExit, match="--norm_obs needs a Box observation space"):
         train_script.main(argv)
     assert not (tmp_path / "f").exists()
+
+
+def test_a_lab_may_have_its_own_defaults_for_the_loop_and_the_network(monkeypatch, tmp_path):
+    from spinup_lite.algos import LABS
+    from spinup_lite.algos.lab import Setting
+
+    own = dataclasses.replace(
+        PPO,
+        name="ppo_own",
+        settings={**PPO.settings, "steps_per_epoch": Setting(2048, "steps"),
+                  "norm_obs": Setting(True, "normalise")},
+        network=dict(hidden_sizes=(64, 64), init="orthogonal", log_std=0.0),
+    )  # fmt: skip
+    monkeypatch.setitem(LABS, "ppo_own", own)
+    base = ["--env", "CartPole-v1", "--exp_name", "x"]
+    args = train_script.parse_args([*base, "--algo", "ppo_own"])
+    assert (args.steps_per_epoch, args.norm_obs, args.hid, args.lam) == (2048, True, ["64", "64"],
+                                                                        0.97)  # fmt: skip
+    given = ["--steps_per_epoch", "1000", "--no-norm_obs", "--hid", "16"]
+    args = train_script.parse_args([*base, "--algo", "ppo_own", *given])
+    assert (args.steps_per_epoch, args.norm_obs, args.hid) == (1000, False, ["16"])
+    args = train_script.parse_args([*base, "--algo", "ppo"])  # the others keep Spinning Up's
+    assert (args.steps_per_epoch, args.norm_obs, args.hid) == (4000, False, ["32", "32"])
+
+    train(own, SOLUTION, "CartPole-v1", epochs=1, steps_per_epoch=200, quiet=True,
+          output_dir=str(tmp_path))  # fmt: skip
+    config = json.loads((tmp_path / "config.json").read_text())
+    network = (config["hidden_sizes"], config["init"], config["log_std"])
+    assert network == ([64, 64], "orthogonal", 0.0)
+    ac, ckpt = load_actor_critic(str(tmp_path / "model.pt"))
+    assert ckpt["ac_kwargs"]["init"] == "orthogonal"
+    assert ac.pi.logits_net.layers[0].out_features == 64

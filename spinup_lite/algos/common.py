@@ -129,8 +129,10 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
         check_normalizable(obs_space)
 
     ac_kwargs = {"hidden_sizes": list(config["hidden_sizes"]), "activation": config["activation"]}
-    activation = ACTIVATIONS[config["activation"]]
-    ac = MLPActorCritic(obs_space, act_space, ac_kwargs["hidden_sizes"], activation)
+    ac_kwargs.update({k: config[k] for k in ("init", "log_std") if k in config})
+    ac = MLPActorCritic(
+        obs_space, act_space, **{**ac_kwargs, "activation": ACTIVATIONS[config["activation"]]}
+    )
     sync_params(ac)
 
     act_shape = () if act_space.shape is None else act_space.shape

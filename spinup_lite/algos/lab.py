@@ -75,8 +75,15 @@ def _rmsprop(params, lr):
     return RMSprop(params, lr=lr, alpha=0.99, eps=1e-5)
 
 
+def _adam_eps(params, lr):
+    from torch.optim import Adam
+
+    # eps 1e-5, as OpenAI Baselines' ppo2, CleanRL and Stable-Baselines3 use it for PPO.
+    return Adam(params, lr=lr, eps=1e-5, fused=True)
+
+
 # The actor-critic's optimisers: the same in training and in grading.
-OPTIMIZERS = {"adam": _adam, "rmsprop": _rmsprop}
+OPTIMIZERS = {"adam": _adam, "rmsprop": _rmsprop, "adam_eps": _adam_eps}
 
 
 @dataclass(frozen=True)
@@ -105,10 +112,14 @@ class Lab:
     columns: tuple[str, ...] = ()
     # What update_rule gets (spinup_lite/buffer.py): "flat", every step of the rollout with
     # GAE advantages and rewards-to-go; "steps", [T, N] steps with how each path ended;
-    # "episodes", the steps of the episodes that ended.
+    # "episodes", the steps of the episodes that ended; "gae", every step with its raw GAE
+    # advantage, the λ-return target and V at collection time.
     batch: str = "flat"
     critic: bool = True  # False: no V columns in the table
     num_envs: int = 1  # --num_envs when it is not given
+    # The actor-critic's defaults (MLPActorCritic's keywords): hidden_sizes (--hid), init,
+    # log_std
+    network: dict = field(default_factory=dict)
     initial_state: Callable[[dict], dict] = lambda settings: {}
     # env id -> the settings the grader's curve check uses on it, beyond grader.curves.ENVS's
     curves: dict[str, dict] = field(default_factory=dict)
@@ -118,7 +129,8 @@ class Lab:
 
     def batch_of(self, buf) -> Callable[[], dict]:
         """The buffer's method that gives this lab's view of a rollout."""
-        return {"flat": buf.get, "steps": buf.get_steps, "episodes": buf.get_episodes}[self.batch]
+        views = {"flat": buf.get, "steps": buf.get_steps, "episodes": buf.get_episodes}
+        return {**views, "gae": buf.get_gae}[self.batch]
 
     def all_settings(self) -> dict[str, Setting]:
         """Every setting of this lab, the loop's first."""

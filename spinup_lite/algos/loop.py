@@ -27,7 +27,7 @@ def train(
     lab: Lab,
     impl,
     env_id: str,
-    hidden_sizes=(32, 32),
+    hidden_sizes=None,
     activation: str = "tanh",
     seed: int = 0,
     num_envs: int | None = None,
@@ -45,7 +45,9 @@ def train(
         lab: the lab's declaration (``spinup_lite.algos.LABS[name]``).
         impl: a module with the lab's functions (labs/, solutions/ or a student's file).
         env_id: any Gymnasium id (old ids such as LunarLander-v2 are mapped).
-        hidden_sizes, activation: the MLP of both actor and critic.
+        hidden_sizes, activation: the MLP of both actor and critic (hidden_sizes None: the
+            lab's, ``lab.network``, else 32 × 32); the lab's other network defaults
+            (``init``, ``log_std``) come with them.
         seed: seeds torch, numpy, the env's reset and its action space.
         num_envs, vector: the env copies each process steps together (None: the lab's
             default, ``lab.num_envs``), and how: ``"sync"`` (one after another) or
@@ -60,12 +62,15 @@ def train(
         settings: the lab's settings (``lab.all_settings()``); the rest keep their defaults.
     """
     settings = lab.resolve(settings)
+    network = {"hidden_sizes": (32, 32), **lab.network}
+    if hidden_sizes is not None:
+        network["hidden_sizes"] = hidden_sizes
     config = dict(
         algo=lab.name,
         impl=getattr(impl, "__file__", str(impl)),
         env_id=env_id,
-        hidden_sizes=list(hidden_sizes),
         activation=activation,
+        **{**network, "hidden_sizes": list(network["hidden_sizes"])},
         seed=seed,
         num_envs=lab.num_envs if num_envs is None else num_envs,
         vector=vector,
