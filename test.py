@@ -21,7 +21,13 @@ import sys
 
 import numpy as np
 
-from spinup_lite.runs import describe_policy, find_run, load_policy, play_episode
+from spinup_lite.runs import (
+    describe_policy,
+    find_run,
+    load_policy,
+    play_episode,
+    require_moviepy,
+)
 
 
 def run_episodes(ac, env, episodes: int, deterministic: bool, seed: int):
@@ -78,10 +84,7 @@ def main(argv=None) -> int:
     render_mode = "human" if args.render else "rgb_array" if args.video else None
     env = policy_env(ckpt, render_mode=render_mode)
     if args.video:
-        try:
-            import moviepy  # noqa: F401
-        except ImportError:
-            sys.exit("error: --video needs moviepy: pip install moviepy")
+        require_moviepy()
         from gymnasium.wrappers import RecordVideo
 
         video_dir = os.path.join(run, "videos")

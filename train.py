@@ -207,8 +207,10 @@ def check_before_start(args):
     except UnknownEnvError as exc:
         sys.exit(f"error: {exc}")
     if args.norm_obs:
+        env = make_env(args.env, quiet=True)
+        env.close()
         try:
-            check_normalizable(make_env(args.env, quiet=True).observation_space)
+            check_normalizable(env.observation_space)
         except ValueError as exc:
             sys.exit(f"error: {exc}")
     try:
@@ -282,7 +284,7 @@ def parse_args(argv=None):
         if name in LOOP_SETTINGS and not hasattr(args, name):
             setattr(args, name, s.default)
     if getattr(args, "hid", None) is None:
-        args.hid = [str(n) for n in lab.network.get("hidden_sizes", (32, 32))]
+        args.hid = [str(n) for n in lab.network_defaults()["hidden_sizes"]]
     return args
 
 

@@ -83,16 +83,11 @@ def policy_env(ckpt: dict, render_mode: str | None = None, wrap=None, **make_kwa
     and, for a ``--norm_obs`` policy, its saved observation statistics applied, frozen.
     ``wrap(env)``, if given, goes between the env and the normalisation: a perturbation of
     what the env shows (noise on its observations) or does."""
-    from .envs import make_env
+    from .envs import cut_at, make_env
     from .normalize import frozen_observations
 
     env = make_env(ckpt["env_id"], render_mode=render_mode, quiet=True, **make_kwargs)
-    max_ep_len = ckpt.get("settings", {}).get("max_ep_len")
-    own = env.spec.max_episode_steps if env.spec is not None else None
-    if max_ep_len is not None and (own is None or max_ep_len < own):
-        from gymnasium.wrappers import TimeLimit
-
-        env = TimeLimit(env, max_ep_len)
+    env = cut_at(env, ckpt.get("settings", {}).get("max_ep_len"))
     if wrap is not None:
         env = wrap(env)
     return frozen_observations(env, ckpt.get("obs_norm"))

@@ -76,12 +76,16 @@ def make_env(env_id: str, render_mode: str | None = None, quiet: bool = False, *
 VECTOR_MODES = {"sync": SyncVectorEnv, "async": AsyncVectorEnv}
 
 
-def _sub_env(env_id: str, max_ep_len: int | None):
-    env = make_env(env_id, quiet=True)
+def cut_at(env, max_ep_len: int | None):
+    """``env`` with its episodes truncated after ``max_ep_len`` steps (None: as it is)."""
     own_limit = env.spec.max_episode_steps if env.spec is not None else None
     if max_ep_len is None or (own_limit is not None and own_limit <= max_ep_len):
         return env  # the env's own time limit comes first: a second one would never fire
     return gym.wrappers.TimeLimit(env, max_ep_len)
+
+
+def _sub_env(env_id: str, max_ep_len: int | None):
+    return cut_at(make_env(env_id, quiet=True), max_ep_len)
 
 
 def make_vector_env(

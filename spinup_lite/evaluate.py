@@ -29,7 +29,7 @@ import sys
 import numpy as np
 
 from .perturbations import Perturbation, UnknownPerturbationError, for_env, lookup
-from .runs import describe_policy, find_run, load_policy, play_episode
+from .runs import describe_policy, find_run, load_policy, play_episode, require_moviepy
 
 
 def evaluate_level(ac, ckpt, perturbation: Perturbation, strength: float, level: int, args,
@@ -158,10 +158,7 @@ def main(argv=None) -> int:
     except UnknownPerturbationError as exc:
         sys.exit(f"error: {exc}")
     if args.video:
-        try:
-            import moviepy  # noqa: F401
-        except ImportError:
-            sys.exit("error: --video needs moviepy: pip install moviepy")
+        require_moviepy()
     threshold = success_threshold(env_id, args.success)
     out = args.out or os.path.join(run, "robustness")
     os.makedirs(out, exist_ok=True)

@@ -80,25 +80,27 @@ class ActionNoise(gym.ActionWrapper):
         return act + self.rng.normal(0.0, 1.0, size=np.shape(act)) * self.strength * half_range
 
 
-def _set_attributes(**setters):
-    """A ``wrap`` that sets attributes of ``env.unwrapped`` from the strength."""
+def _attribute(name: str, derived: Callable | None = None):
+    """A ``wrap`` that sets ``env.unwrapped.<name>`` to the strength, then ``derived(env)``
+    for what the env computed from it in its constructor."""
 
     def wrap(env, strength, rng):
-        for setter in setters.values():
-            setter(env.unwrapped, strength)
+        setattr(env.unwrapped, name, strength)
+        if derived is not None:
+            derived(env.unwrapped)
         return env
 
     return wrap
 
 
-def _cartpole(attribute: str):
-    def setter(cart, value):
-        setattr(cart, attribute, value)
-        # CartPole derives these once, in its constructor.
-        cart.total_mass = cart.masspole + cart.masscart
-        cart.polemass_length = cart.masspole * cart.length
+def _cartpole_derived(cart) -> None:
+    # CartPole derives these once, in its constructor.
+    cart.total_mass = cart.masspole + cart.masscart
+    cart.polemass_length = cart.masspole * cart.length
 
-    return _set_attributes(**{attribute: setter})
+
+def _cartpole(name: str):
+    return _attribute(name, _cartpole_derived)
 
 
 def _mujoco_scale(field: str):
@@ -190,14 +192,14 @@ PHYSICS = {
             "the pendulum's mass (1)",
             (0.5, 1.0, 1.25, 1.5),
             1.0,
-            wrap=_set_attributes(m=lambda env, s: setattr(env, "m", s)),
+            wrap=_attribute("m"),
         ),  # fmt: skip
         "l": Perturbation(
             "l",
             "the pendulum's length (1)",
             (0.5, 1.0, 1.25, 1.5),
             1.0,
-            wrap=_set_attributes(l=lambda env, s: setattr(env, "l", s)),
+            wrap=_attribute("l"),
         ),  # fmt: skip
     },
     "mujoco": {

@@ -81,6 +81,14 @@ def load_policy(run: str, best: bool = False):
     return ac, ckpt, path
 
 
+def require_moviepy() -> None:
+    """``--video`` records through Gymnasium's RecordVideo, which needs moviepy."""
+    try:
+        import moviepy  # noqa: F401
+    except ImportError:
+        sys.exit("error: --video needs moviepy: pip install moviepy")
+
+
 def play_episode(ac, env, obs, deterministic: bool) -> tuple[float, int]:
     """Play one episode of ``ac`` from ``obs``, the observation ``env`` was just reset to:
     its return and length."""

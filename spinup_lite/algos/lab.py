@@ -129,8 +129,16 @@ class Lab:
 
     def batch_of(self, buf) -> Callable[[], dict]:
         """The buffer's method that gives this lab's view of a rollout."""
-        views = {"flat": buf.get, "steps": buf.get_steps, "episodes": buf.get_episodes}
-        return {**views, "gae": buf.get_gae}[self.batch]
+        return {
+            "flat": buf.get,
+            "steps": buf.get_steps,
+            "episodes": buf.get_episodes,
+            "gae": buf.get_gae,
+        }[self.batch]
+
+    def network_defaults(self) -> dict:
+        """The actor-critic's keywords when none are given: 32 × 32, or the lab's own."""
+        return {"hidden_sizes": (32, 32), **self.network}
 
     def all_settings(self) -> dict[str, Setting]:
         """Every setting of this lab, the loop's first."""

@@ -62,7 +62,7 @@ def train(
         settings: the lab's settings (``lab.all_settings()``); the rest keep their defaults.
     """
     settings = lab.resolve(settings)
-    network = {"hidden_sizes": (32, 32), **lab.network}
+    network = lab.network_defaults()
     if hidden_sizes is not None:
         network["hidden_sizes"] = hidden_sizes
     config = dict(
