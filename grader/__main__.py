@@ -1,7 +1,7 @@
 """python -m grader: grade labs/ (or --submission DIR or .zip) and write results.json.
 
-The numbers checks take seconds; the learning-curve checks train on four envs
-(a few minutes, two runs at a time) and print a line as each run ends.
+The numbers checks take seconds; the learning-curve checks train on each lab's
+envs (a few minutes, two runs at a time) and print a line as each run ends.
 
 Exit status: 0 whatever the score; non-zero only when the grader itself could
 not run (2: a bad argument, or results/bands.json missing or out of date;

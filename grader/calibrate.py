@@ -1,6 +1,7 @@
 """Measure how well the curve checks separate right code from wrong code.
 
-    python -m grader.calibrate [--fresh N] [--lab LAB ...] [--env ID ...] [--no_train]
+    python -m grader.calibrate [--fresh N] [--lab LAB ...] [--env ID ...] [--variant NAME ...]
+                               [--no_train]
 
 Two measurements, with the settings, band and threshold the grader uses:
 
@@ -33,7 +34,7 @@ import numpy as np
 from spinup_lite.algos import LABS
 
 from . import curves
-from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS
+from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, lab_envs
 from .implementations import materialise
 from .selftest import ALTERNATIVES, MUTANTS, READINGS
 
@@ -64,13 +65,16 @@ def trained_variants() -> dict:
     return {name: v for name, v in {**MUTANTS, **ALTERNATIVES}.items() if name not in READINGS}
 
 
-def train(labs, envs, fresh: int) -> None:
+def train(labs, envs, fresh: int, variants=None) -> None:
+    """Train what is not in RUNS yet: ``fresh`` reference seeds, and the self-test's
+    implementations (only ``variants``, when given; ``[]``: none)."""
     done = done_runs()
     OUT.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix="calibrate_") as tmp:
         jobs = []
         for lab in labs:
-            for env_id in envs:
+            graded = [env_id for env_id in envs if env_id in lab_envs(lab)]
+            for env_id in graded:
                 jobs += [
                     dict(
                         curves.make_job(lab, curves.ROOT / "solutions" / f"{lab}.py", env_id, seed),
@@ -79,11 +83,11 @@ def train(labs, envs, fresh: int) -> None:
                     for seed in range(FRESH_SEED0, FRESH_SEED0 + fresh)
                 ]
             for name, (mlab, _, _) in trained_variants().items():
-                if mlab == lab:
+                if mlab == lab and (variants is None or name in variants):
                     path = materialise(name, Path(tmp) / name) / f"{lab}.py"
                     jobs += [
                         dict(curves.make_job(lab, path, env_id, seed), impl=name)
-                        for env_id in envs
+                        for env_id in graded
                         for seed in SEEDS
                     ]
         jobs = [j for j in jobs if (j["impl"], j["lab"], j["env_id"], j["seed"]) not in done]
@@ -128,7 +132,7 @@ def summarise(labs, envs) -> dict:
     runs = done_runs()
     out = {"false_failures": {}, "implementations": {}}
     for lab in labs:
-        for env_id in envs:
+        for env_id in [env_id for env_id in envs if env_id in lab_envs(lab)]:
             band = bands[lab][env_id]
             fresh = [
                 r["score"]
@@ -156,7 +160,7 @@ def summarise(labs, envs) -> dict:
             if mlab != lab:
                 continue
             verdicts = {}
-            for env_id in envs:
+            for env_id in [env_id for env_id in envs if env_id in lab_envs(lab)]:
                 records = [runs.get((name, lab, env_id, seed)) for seed in SEEDS]
                 if any(r is None for r in records):
                     verdicts[env_id] = None  # not run (yet)
@@ -205,7 +209,9 @@ def markdown(summary: dict, envs) -> str:
         cells = []
         for env_id in envs:
             v = info["curves"].get(env_id)
-            if v is None:
+            if env_id not in lab_envs(info["lab"]):
+                cells.append("–")  # not one of the envs that grade this lab
+            elif v is None:
                 cells.append("not run")
             elif v["score"] is None:
                 cells.append("**FAIL** (error)")
@@ -224,11 +230,17 @@ def main(argv=None) -> int:
     parser.add_argument("--fresh", type=int, default=30, help="fresh reference seeds per env")
     parser.add_argument("--lab", choices=list(LABS), action="append")
     parser.add_argument("--env", choices=list(ENVS), action="append")
+    parser.add_argument(
+        "--variant",
+        choices=["none", *trained_variants()],
+        action="append",
+        help="train only these mutants and alternatives (none: only the fresh seeds)",
+    )
     parser.add_argument("--no_train", action="store_true", help="only summarise the runs there")
     args = parser.parse_args(argv)
     labs, envs = args.lab or list(LABS), args.env or list(ENVS)
     if not args.no_train:
-        train(labs, envs, args.fresh)
+        train(labs, envs, args.fresh, args.variant)
     # The summary covers every lab and env, from every run recorded so far.
     labs, envs = list(LABS), list(ENVS)
     summary = summarise(labs, envs)

@@ -5,7 +5,8 @@ A case is a dict of plain tensors and numbers (it loads with ``weights_only=True
     {"obs_space": {...}, "act_space": {...}, "hidden_sizes": [16, 16],
      "state_dict": {...},                        # the frozen actor-critic
      "data": {"obs", "act", "adv", "logp", "ret"},  # float32 tensors, N rows
-                                                 # (a [T, N] rollout: see _steps_case)
+                                                 # (a [T, N] rollout: see _steps_case;
+                                                 # with "val": see _gae_case)
      "old_state_dict": {...}}  # some cases: the old policy that collected the batch
 
 ``build_cases()`` makes them from fixed seeds; ``python -m grader.make_expected``
@@ -118,6 +119,35 @@ def _kl_case(obs_space, act_space, seed: int, scale: float = 0.15):
     return _packed(obs_space, act_space, ac, data, old_state_dict=old.state_dict())
 
 
+def _gae_case(obs_space, act_space, seed: int):
+    """A batch as ``GAEBuffer.get_gae()`` gives it, from the frozen network ``seed``.
+
+    The advantages are raw (mean 1, sd 3: normalising them changes the loss), ``val`` is
+    the critic's value at collection time, V(obs) moved by noise of sd 0.4 (so that
+    clipping the new value to within 0.2 of it bites for most steps, not all), and
+    ``ret`` is the λ-return target ``adv + val``.
+    """
+    gen = torch.Generator().manual_seed(seed)
+    torch.manual_seed(seed)
+    ac = MLPActorCritic(obs_space, act_space, (16, 16))
+    obs = torch.randn(N, obs_space.shape[0], generator=gen)
+    with torch.no_grad():
+        pi, _ = ac.pi(obs)
+        act = pi.sample()
+        logp = ac.pi.log_prob(pi, act)
+        val = ac.v(obs) + 0.4 * torch.randn(N, generator=gen)
+    adv = 3 * torch.randn(N, generator=gen) + 1
+    data = dict(
+        obs=obs,
+        act=act.float(),
+        adv=adv,
+        ret=adv + val,
+        val=val,
+        logp=logp + 0.3 * torch.randn(N, generator=gen),
+    )
+    return _packed(obs_space, act_space, ac, data)
+
+
 # The [T, N] rollouts of the A2C checks: T steps of N envs. Where episodes end in them,
 # per env: (step, terminated) pairs; env 0's episode runs through.
 T_STEPS, N_ENVS = 16, 4
@@ -219,4 +249,6 @@ def build_cases() -> dict[str, dict]:
         "steps_no_ends": _steps_case(*DISCRETE, seed=14, ends={}),
         "episodes_discrete": _episodes_case(*DISCRETE, seed=15),
         "episodes_box": _episodes_case(*BOX, seed=16, lengths=(12, 3, 25)),
+        "gae_discrete": _gae_case(*DISCRETE, seed=17),
+        "gae_box": _gae_case(*BOX, seed=18),
     }

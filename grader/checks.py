@@ -306,10 +306,18 @@ def judge_logged(keys):
 
 
 def shared_checks(
-    lab, grad_tasks, all_tasks, logged, points, update_extra=(), critic=True
+    lab,
+    grad_tasks,
+    all_tasks,
+    logged,
+    points,
+    update_extra=(),
+    critic=True,
+    v_what="MSE of ac.v(obs) against ret",
 ) -> list[Check]:
     """The checks of a loss_pi_fn / loss_v_fn / update_rule lab, with the lab's own points
-    (a lab without a critic has no loss_v_fn, and no ``v*`` points).
+    (a lab without a critic has no loss_v_fn, and no ``v*`` points); ``v_what`` is what
+    its value loss is.
 
     ``update_extra`` goes between the parameter check and the logging check.
     """
@@ -340,7 +348,7 @@ def shared_checks(
             points["v"],
             V,
             ["v:discrete", "v:box"],
-            "loss_v value: MSE of ac.v(obs) against ret",
+            f"loss_v value: {v_what}",
             judge_loss_value("loss_v_fn"),
         ),
         Check(

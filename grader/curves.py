@@ -1,4 +1,4 @@
-"""The learning-curve checks: train with the student's code on four envs, compare with the band.
+"""The learning-curve checks: train with the student's code on a few envs, compare with the band.
 
 Every setting lives in ``ENVS`` below, the one table that both
 ``python -m grader.make_results`` (the reference band in results/) and the
@@ -41,10 +41,12 @@ SEEDS = (1000, 1001, 1002)  # the grading seeds: the same for every student
 BAND_SEEDS = tuple(range(30))
 Z = 3.0
 
-# Per env: its points, the wall-clock limit of one run, the settings every lab trains
-# with there, and how its runs are played (``snapshots`` policies per run, ``episodes``
-# episodes each). Each lab's own settings per env (where its defaults can't learn
-# within the budget) are in its declaration, ``Lab.curves`` (spinup_lite/algos/<lab>.py).
+# Per env: its weight (a lab's CURVE_POINTS are shared out over the envs it is graded on
+# in proportion), the wall-clock limit of one run, the settings every lab trains with
+# there, and how its runs are played (``snapshots`` policies per run, ``episodes``
+# episodes each). Which envs grade a lab, and its own settings on each (where its
+# defaults can't learn within the budget), are in its declaration, ``Lab.curves``
+# (spinup_lite/algos/<lab>.py): the first labs are graded on the first four.
 #
 # The budget is what one core grades in 4 minutes (both labs, every check; Gradescope
 # gives half a CPU and 10 minutes). CartPole-v1 and LunarLander-v3 tell most wrong
@@ -52,25 +54,39 @@ Z = 3.0
 # which shows early, so they get fewer epochs (grader/README.md, "Calibration").
 ENVS = {
     "CartPole-v1": dict(
-        points=9, limit_s=60, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=10)
+        weight=9, limit_s=60, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=10)
     ),
     "LunarLander-v3": dict(
-        points=7, limit_s=90, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=5)
+        weight=7, limit_s=90, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=5)
     ),
     # The usual Pendulum settings: its reward depends on the state now, so a short
     # horizon (gamma 0.9) is enough; a wider net learns faster.
     "Pendulum-v1": dict(
-        points=7,
+        weight=7,
         limit_s=90,
         every_lab=dict(epochs=15, gamma=0.9, lam=0.95, hidden_sizes=[64, 64]),
         evaluation=dict(snapshots=3, episodes=5),
     ),
     # A walker that stands still plays 1000 steps an episode: few episodes, few snapshots.
     "BipedalWalker-v3": dict(
-        points=7, limit_s=90, every_lab=dict(epochs=8), evaluation=dict(snapshots=3, episodes=3)
+        weight=7, limit_s=90, every_lab=dict(epochs=8), evaluation=dict(snapshots=3, episodes=3)
+    ),
+    # MuJoCo: a 1000-step episode, so few episodes; learning shows from the first 50k steps.
+    "HalfCheetah-v5": dict(
+        weight=7, limit_s=120, every_lab=dict(epochs=30), evaluation=dict(snapshots=3, episodes=3)
     ),
 }
-assert sum(e["points"] for e in ENVS.values()) == CURVE_POINTS
+
+
+def lab_envs(lab: str) -> list[str]:
+    """The envs whose curve checks grade ``lab`` (those of its ``curves``), in ENVS's order."""
+    return [env_id for env_id in ENVS if env_id in get_lab(lab).curves]
+
+
+def points(lab: str, env_id: str) -> float:
+    """The points of ``lab``'s curve check on ``env_id``: CURVE_POINTS shared by weight."""
+    weights = {e: ENVS[e]["weight"] for e in lab_envs(lab)}
+    return CURVE_POINTS * weights[env_id] / sum(weights.values())
 
 
 def settings(lab: str, env_id: str) -> dict:
@@ -96,7 +112,7 @@ CURVE_CHECKS = [
     Check(
         check_name(lab, env_id),
         lab,
-        e["points"],
+        points(lab, env_id),
         "visible",
         [],
         f"learns {env_id} about as fast as the reference ({settings(lab, env_id)['epochs']} "
@@ -104,7 +120,7 @@ CURVE_CHECKS = [
         judge=None,
     )
     for lab in LABS
-    for env_id, e in ENVS.items()
+    for env_id in lab_envs(lab)
 ]
 
 
@@ -339,7 +355,7 @@ def load_bands(labs) -> dict:
         raise StaleBandsError(f"{BANDS} is missing: run python -m grader.make_results")
     bands = json.loads(BANDS.read_text())
     for lab in labs:
-        for env_id in ENVS:
+        for env_id in lab_envs(lab):
             band = bands.get("labs", {}).get(lab, {}).get(env_id)
             if (
                 band is None
@@ -390,10 +406,9 @@ def judge(lab: str, env_id: str, runs: list[dict], band: dict):
     )
 
 
-def grade_curves(
-    folder: Path, labs, envs=tuple(ENVS), progress=None
-) -> dict[str, tuple[bool, str]]:
-    """``{check name: (passed, message)}`` for the curve checks of ``labs`` on ``envs``.
+def grade_curves(folder: Path, labs, envs=None, progress=None) -> dict[str, tuple[bool, str]]:
+    """``{check name: (passed, message)}`` for the curve checks of ``labs`` on ``envs`` (None:
+    each lab's own, ``lab_envs``; else those of them that grade the lab).
 
     ``progress(job, result)``, if given, is called as each training run ends.
     """
@@ -401,7 +416,7 @@ def grade_curves(
     verdicts, jobs = {}, []
     for lab in labs:
         path = Path(folder) / f"{lab}.py"
-        for env_id in envs:
+        for env_id in [e for e in lab_envs(lab) if envs is None or e in envs]:
             if not path.is_file():
                 verdicts[check_name(lab, env_id)] = (
                     False,
@@ -435,9 +450,12 @@ def describe(job: dict, result: dict) -> str:
 def order_for_grading(jobs: list[dict]) -> list[dict]:
     """Each lab's cheapest check first (a hang or crash shows at once), then the longest
     first; the seeds of a check stay together (the sorts are stable)."""
-    cheapest = min(ENVS, key=lambda env_id: ENVS[env_id]["limit_s"])
-    first = [j for j in jobs if j["env_id"] == cheapest]
-    return first + longest_first([j for j in jobs if j["env_id"] != cheapest])
+    cheapest = {
+        lab: min(lab_envs(lab), key=lambda env_id: ENVS[env_id]["limit_s"])
+        for lab in {j["lab"] for j in jobs}
+    }
+    first = [j for j in jobs if j["env_id"] == cheapest[j["lab"]]]
+    return first + longest_first([j for j in jobs if j["env_id"] != cheapest[j["lab"]]])
 
 
 def longest_first(jobs: list[dict]) -> list[dict]:

@@ -10,6 +10,9 @@ imports student code (nor torch), plays each of them:
   arrays and nothing that runs, from an uncompressed ``.npz`` of at most
   5 MB, and refuses any file that is not exactly the actor's weights for the
   settings *it* chose (names, shapes, float32, finite values);
+- a run trained with ``norm_obs`` also saves the observation statistics its
+  policy has seen, checked the same way, and the grader normalises its
+  observations with them, frozen, as test.py does;
 - it rebuilds the actor in numpy (``spinup_lite.numpy_policy``) and plays
   ``episodes`` episodes with each, on the grader's own env, sampling actions
   as training does, from seeds that are the same for every run (so a
@@ -28,12 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from spinup_lite.algos.lab import LOOP_SETTINGS
+from spinup_lite.algos import get_lab
 from spinup_lite.envs import make_env
-from spinup_lite.numpy_policy import NumpyActor, actor_shapes
+from spinup_lite.numpy_policy import NumpyActor, actor_shapes, normalized
 
 EVAL_SEED0 = 50_000  # never a training seed: the grading, band and fresh seeds are below
 MAX_SNAPSHOT_BYTES = 5_000_000  # the largest actor here is a few hundred kB
+OBS_STATS = ("obs_norm.mean", "obs_norm.var")  # a --norm_obs run's snapshot holds these too
 
 
 class BadSnapshotError(ValueError):
@@ -50,15 +54,28 @@ def snapshot_path(prefix: str, epoch: int) -> Path:
     return Path(f"{prefix}{epoch}.npz")
 
 
-def save_snapshot(prefix: str, epoch: int, ac) -> None:
+def save_snapshot(prefix: str, epoch: int, ac, obs_norm=None) -> None:
     """Called in the training process: the actor's weights after ``epoch``'s update, as
-    arrays by their ``state_dict`` names."""
+    arrays by their ``state_dict`` names, and ``obs_norm``'s statistics (``--norm_obs``)."""
     arrays = {k: v.detach().numpy() for k, v in ac.pi.state_dict().items()}
+    if obs_norm is not None:
+        arrays.update(zip(OBS_STATS, (obs_norm.rms.mean, obs_norm.rms.var)))
     np.savez(snapshot_path(prefix, epoch), **arrays)
 
 
-def load_actor(path: Path, env, settings: dict, rng: np.random.Generator) -> NumpyActor:
-    """The actor of ``settings`` on ``env``, with the weights saved at ``path``."""
+class FrozenNormActor:
+    """An actor that sees each observation normalised by the statistics saved with it."""
+
+    def __init__(self, actor: NumpyActor, mean: np.ndarray, var: np.ndarray):
+        self.actor, self.mean, self.var = actor, mean, var
+
+    def act(self, obs):
+        return self.actor.act(normalized(obs, self.mean, self.var))
+
+
+def load_actor(path: Path, env, settings: dict, rng: np.random.Generator):
+    """The actor of ``settings`` on ``env``, with the weights saved at ``path`` (and, where
+    ``settings["norm_obs"]``, the observation statistics saved with them)."""
     if not path.is_file():
         raise BadSnapshotError("the run saved no policy (was training cut short?)")
     if path.stat().st_size > MAX_SNAPSHOT_BYTES:
@@ -78,21 +95,31 @@ def load_actor(path: Path, env, settings: dict, rng: np.random.Generator) -> Num
         raise BadSnapshotError(
             f"the saved policy could not be read ({type(exc).__name__})"
         ) from None
-    hidden_sizes = settings.get("hidden_sizes", [32, 32])
-    want = actor_shapes(env.observation_space, env.action_space, hidden_sizes)
+    want = {
+        name: (shape, np.float32)
+        for name, shape in actor_shapes(
+            env.observation_space, env.action_space, settings.get("hidden_sizes", [32, 32])
+        ).items()
+    }
+    norm_obs = settings.get("norm_obs", False)
+    if norm_obs:
+        want.update({name: (env.observation_space.shape, np.float64) for name in OBS_STATS})
     if set(state) != set(want):
-        raise BadSnapshotError("the saved policy does not have the actor's parameters")
+        what = " and the observation statistics" if norm_obs else ""
+        raise BadSnapshotError(f"the saved policy does not have the actor's parameters{what}")
     for name, value in state.items():
-        if not (
-            value.shape == want[name]
-            and value.dtype == np.float32
-            and bool(np.isfinite(value).all())
-        ):
+        shape, dtype = want[name]
+        if not (value.shape == shape and value.dtype == dtype and bool(np.isfinite(value).all())):
             raise BadSnapshotError(
-                f"the saved policy's {name} is not a finite float32 array of the actor's shape"
+                f"the saved policy's {name} is not a finite {dtype.__name__} array of the "
+                "actor's shape"
             )
+    if norm_obs and bool((state["obs_norm.var"] < 0).any()):
+        raise BadSnapshotError("the saved policy's observation variance is negative")
+    stats = [state.pop(name) for name in OBS_STATS] if norm_obs else None
     activation = settings.get("activation", "tanh")
-    return NumpyActor.from_arrays(state, env.observation_space, env.action_space, activation, rng)
+    actor = NumpyActor.from_arrays(state, env.observation_space, env.action_space, activation, rng)
+    return actor if stats is None else FrozenNormActor(actor, *stats)
 
 
 def play(actor: NumpyActor, env, episodes: int, max_ep_len: int, seed: int) -> list[float]:
@@ -116,8 +143,13 @@ def evaluate_run(job: dict) -> list[list[float]]:
     """The returns of every snapshot of a finished run ``job`` (``curves.make_job``'s):
     one list of ``job['evaluation']['episodes']`` returns per snapshot epoch."""
     spec = job["evaluation"]
-    settings = job["settings"]
-    max_ep_len = settings.get("max_ep_len", LOOP_SETTINGS["max_ep_len"].default)
+    lab, given = get_lab(job["lab"]), job["settings"]
+    # The lab's own settings (norm_obs, max_ep_len), with its defaults, and the network's.
+    settings = {
+        **lab.resolve({k: v for k, v in given.items() if k in lab.all_settings()}),
+        "hidden_sizes": given.get("hidden_sizes", list(lab.network_defaults()["hidden_sizes"])),
+        "activation": given.get("activation", "tanh"),
+    }
     env = make_env(job["env_id"], quiet=True)
     try:
         out = []
@@ -128,7 +160,7 @@ def evaluate_run(job: dict) -> list[list[float]]:
                 actor = load_actor(path, env, settings, np.random.default_rng(seed))
             except BadSnapshotError as exc:
                 raise BadSnapshotError(f"after epoch {epoch}: {exc}") from None
-            out.append(play(actor, env, spec["episodes"], max_ep_len, seed))
+            out.append(play(actor, env, spec["episodes"], settings["max_ep_len"], seed))
         return out
     finally:
         env.close()

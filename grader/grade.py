@@ -10,7 +10,7 @@ from pathlib import Path
 from spinup_lite.algos import LABS as REGISTERED
 
 from .checks import Check, Result
-from .curves import CURVE_CHECKS, ENVS, SEEDS, grade_curves
+from .curves import CURVE_CHECKS, SEEDS, grade_curves, lab_envs
 from .labs import CHECKS, TASKS
 from .notebook import NOTEBOOK_CHECKS, NOTEBOOKS, grade_notebook
 from .sandbox import run_many
@@ -92,12 +92,12 @@ def name_the_mistake(check: Check, results: dict, mistakes: dict) -> str:
 
 
 def grade(
-    folder, labs=DEFAULT_LABS, only: str | None = None, envs=tuple(ENVS), progress=None, say=None
+    folder, labs=DEFAULT_LABS, only: str | None = None, envs=None, progress=None, say=None
 ) -> list[Graded]:
     """Grade the submission folder ``folder`` (holding <lab>.py files, or notebooks).
 
     ``only`` is None (everything), ``"numbers"`` or ``"curves"``; ``envs``
-    limits the curve checks to some envs, ``progress(job, result)`` hears of
+    limits the curve checks to some envs (None: each lab's own), ``progress(job, result)`` hears of
     each training run as it ends, and ``say(line)`` of each part as it starts.
     Each lab's numbers checks come first, then its curve checks.
     """
@@ -112,10 +112,11 @@ def grade(
             say(f"{', '.join(code_labs)}: {n} numbers checks on frozen batches (seconds)")
             graded += grade_numbers(folder, code_labs)
     if only in (None, "curves") and code_labs:
-        runs = len(code_labs) * len(envs) * len(SEEDS)
+        checks = [(lab, e) for lab in code_labs for e in lab_envs(lab) if not envs or e in envs]
         say(
-            f"learning curves: {runs} training runs of {', '.join(code_labs)} on "
-            f"{len(envs)} env(s), each line below as one ends (a few minutes)"
+            f"learning curves: {len(checks) * len(SEEDS)} training runs of "
+            f"{', '.join(code_labs)} on {len({e for _, e in checks})} env(s), each line below "
+            "as one ends (a few minutes)"
         )
         verdicts = grade_curves(folder, code_labs, envs, progress)
         graded += [Graded(c, Result(*verdicts[c.name])) for c in CURVE_CHECKS if c.name in verdicts]

@@ -2,8 +2,8 @@
 
     python -m grader.make_results [--lab LAB ...] [--env ID ...]
 
-Trains solutions/ on every env of grader/curves.py's ENVS with each of its
-BAND_SEEDS and writes, under results/:
+Trains solutions/ on each lab's envs (grader/curves.py's ``lab_envs``) with
+each of its BAND_SEEDS and writes, under results/:
 
     runs/<env>/<lab>/seed<k>/progress.txt   the reference progress tables
     runs/<env>/<lab>/seed<k>/evaluation.json what the grader measured playing its snapshots
@@ -30,7 +30,7 @@ from spinup_lite.algos import LABS
 from spinup_lite.plot import read_progress
 
 from . import curves
-from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, Z, evaluation, settings, threshold
+from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, Z, evaluation, lab_envs, settings, threshold
 
 RESULTS = BANDS.parent
 SOLUTIONS = curves.ROOT / "solutions"
@@ -79,22 +79,22 @@ def main(argv=None) -> int:
     return 0
 
 
+def graded_pairs(labs, envs) -> list[tuple[str, str]]:
+    """``(env_id, lab)`` for each of ``labs`` on each of ``envs`` that grades it."""
+    return [(env_id, lab) for env_id in envs for lab in labs if env_id in lab_envs(lab)]
+
+
 def train(labs, envs):
     """Run the reference on every BAND_SEED; the wall time, or False if a run failed."""
     jobs = []
-    for env_id in envs:
-        for lab in labs:
-            shutil.rmtree(RESULTS / "runs" / env_id / lab, ignore_errors=True)
-            jobs += [
-                curves.make_job(
-                    lab,
-                    SOLUTIONS / f"{lab}.py",
-                    env_id,
-                    seed,
-                    output_dir=str(run_dir(env_id, lab, seed)),
-                )
-                for seed in BAND_SEEDS
-            ]
+    for env_id, lab in graded_pairs(labs, envs):
+        shutil.rmtree(RESULTS / "runs" / env_id / lab, ignore_errors=True)
+        jobs += [
+            curves.make_job(
+                lab, SOLUTIONS / f"{lab}.py", env_id, seed, str(run_dir(env_id, lab, seed))
+            )
+            for seed in BAND_SEEDS
+        ]
     return run_reference(curves.longest_first(jobs))
 
 
@@ -125,20 +125,20 @@ def summarise(labs, envs, wall) -> None:
     bands.update(z=Z, grading_seeds=len(SEEDS), band_seeds=len(BAND_SEEDS))
     bands.setdefault("labs", {})
     bands.setdefault("wall_seconds", {})
-    for env_id in envs:
-        for lab in labs:
-            bands["labs"].setdefault(lab, {})[env_id] = band_of(lab, env_id)
+    for env_id, lab in graded_pairs(labs, envs):
+        bands["labs"].setdefault(lab, {})[env_id] = band_of(lab, env_id)
     if wall is not None:
         # This run's time replaces those of earlier runs it redid.
         bands["wall_seconds"] = {
             what: s for what, s in bands["wall_seconds"].items() if not _overlaps(what, labs, envs)
         }
-        bands["wall_seconds"][", ".join(labs) + " on " + ", ".join(envs)] = round(wall)
+        graded = dict.fromkeys(env_id for env_id, _ in graded_pairs(labs, envs))
+        bands["wall_seconds"][", ".join(labs) + " on " + ", ".join(graded)] = round(wall)
     BANDS.write_text(json.dumps(bands, indent=1) + "\n")
 
     from spinup_lite.plot import plot_experiments  # matplotlib: only once there is a plot to draw
 
-    for env_id in envs:
+    for env_id in {env_id for env_id, _ in graded_pairs(labs, envs)}:
         folders = [
             RESULTS / "runs" / env_id / lab
             for lab in LABS
@@ -229,12 +229,13 @@ def readme(bands: dict) -> str:
                 f"{np.mean(final):.1f} ± {np.std(final, ddof=1):.1f} | "
                 f"{b['threshold']:.1f} | {b['median_seconds']:.1f} |"
             )
-    commands = [f"    {train_command(lab, env_id)}" for env_id in ENVS for lab in bands["labs"]]
+    pairs = graded_pairs(bands["labs"], ENVS)
+    commands = [f"    {train_command(lab, env_id)}" for env_id, lab in pairs]
     walls = "\n".join(f"- {what}: {s} s wall" for what, s in bands["wall_seconds"].items())
     solutions = ", ".join(f"`solutions/{lab}.py`" for lab in bands["labs"])
     return f"""# Expected results
 
-What the reference solutions do on the four envs the grader trains on:
+What the reference solutions do on the envs the grader trains them on:
 {solutions}, with the settings of `grader/curves.py` (`ENVS`) and each lab's
 `curves` (`spinup_lite/algos/<lab>.py`), {len(BAND_SEEDS)} seeds each (0 to
 {len(BAND_SEEDS) - 1}). Your own run of `python train.py` with the same

@@ -176,6 +176,7 @@ def how_to_call(lab: str) -> dict:
     return dict(
         functions=list(get_lab(lab).functions),
         loss_pi_args=list(grading(lab).LOSS_PI_ARGS),
+        loss_v_args=list(getattr(grading(lab), "LOSS_V_ARGS", ("data", "ac"))),
         info_keys=list(grading(lab).INFO_KEYS),
     )
 

@@ -40,9 +40,9 @@ def run(job: dict) -> dict:
         module = import_student(job["lab"], job["path"])
         snapshots = job["evaluation"]
 
-        def on_epoch(epoch, ac):
+        def on_epoch(epoch, ac, obs_norm):
             if epoch in snapshots["epochs"]:
-                save_snapshot(snapshots["prefix"], epoch, ac)
+                save_snapshot(snapshots["prefix"], epoch, ac, obs_norm)
 
         history = train(
             lab,

@@ -2,8 +2,8 @@
 
     python -m grader.worker LAB STUDENT_FILE TASKS_JSON RESULTS_JSONL
 
-TASKS_JSON holds ``tasks``, ``call`` (the lab's functions, how loss_pi_fn is
-called and what its pi_info holds) and ``hung`` (functions that hung in an
+TASKS_JSON holds ``tasks``, ``call`` (the lab's functions, how loss_pi_fn and
+loss_v_fn are called and what its pi_info holds) and ``hung`` (functions that hung in an
 earlier worker: calling one fails the task at once). For each task it writes
 JSON lines (the protocol is in ``grader/sandbox.py``) ending with the
 student's raw outputs (loss values, gradients, parameters after the update,
@@ -151,7 +151,9 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
         outputs["loss"] = describe_loss(result[0], "loss_pi_fn", ac, "pi")
         outputs["info"] = info_floats(result[1], "loss_pi_fn", call["info_keys"])
     elif task["kind"] == "loss_v":
-        outputs["loss"] = describe_loss(module.loss_v_fn(data, ac), "loss_v_fn", ac, "v")
+        given = {"data": data, "ac": ac, **task}
+        loss = module.loss_v_fn(*(given[name] for name in call["loss_v_args"]))
+        outputs["loss"] = describe_loss(loss, "loss_v_fn", ac, "v")
     elif task["kind"] == "returns":
         fn = task["function"]
         result = getattr(module, fn)(data, task["gamma"])

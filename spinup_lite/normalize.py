@@ -24,9 +24,7 @@ from gymnasium.wrappers import TransformObservation
 from gymnasium.wrappers.utils import RunningMeanStd
 
 from .mpi import mpi_avg, num_procs
-
-CLIP = 10.0
-EPS = 1e-8
+from .numpy_policy import CLIP, EPS, normalized
 
 
 class ObsNormalizer:
@@ -62,11 +60,6 @@ class ObsNormalizer:
             "var": torch.as_tensor(self.rms.var),
             "count": float(self.rms.count),
         }
-
-
-def normalized(obs: np.ndarray, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
-    """The one normalisation rule, in training and in testing."""
-    return np.clip((obs - mean) / np.sqrt(var + EPS), -CLIP, CLIP).astype(np.float32)
 
 
 def frozen_observations(env, state: dict | None):

@@ -30,6 +30,12 @@ ACTIVATIONS = {
 }
 _LOG_SQRT_2PI = 0.5 * math.log(2 * math.pi)
 _NETS = {"discrete": "logits_net", "box": "mu_net"}  # the actor's network, by action head
+CLIP, EPS = 10.0, 1e-8  # --norm_obs's rule (spinup_lite/normalize.py)
+
+
+def normalized(obs: np.ndarray, mean: np.ndarray, var: np.ndarray) -> np.ndarray:
+    """The one observation-normalisation rule, in training, in testing and in the grader."""
+    return np.clip((obs - mean) / np.sqrt(var + EPS), -CLIP, CLIP).astype(np.float32)
 
 
 def actor_shapes(observation_space, action_space, hidden_sizes) -> dict[str, tuple[int, ...]]:

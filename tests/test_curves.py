@@ -11,22 +11,31 @@ from grader.curves import BANDS, CURVE_CHECKS, CURVE_POINTS, ENVS, SEEDS, judge,
 from grader.grade import LABS, grade, summary
 from grader.implementations import materialise
 from grader.make_results import band_of
+from spinup_lite.algos import get_lab
 
 from .helpers import ROOT, run_script
 
 
-def test_points_sum_per_lab_and_every_env_has_every_lab():
+def test_points_sum_per_lab_and_each_lab_has_a_check_on_each_of_its_envs():
     for lab in LABS:
         assert sum(c.points for c in CURVE_CHECKS if c.lab == lab) == CURVE_POINTS
         assert {c.name for c in CURVE_CHECKS if c.lab == lab} == {
-            f"{lab}/curve/{env_id}" for env_id in ENVS
+            f"{lab}/curve/{env_id}" for env_id in curves.lab_envs(lab)
         }
+    # The first labs share the four classic envs, weighted as they always were.
+    assert curves.lab_envs("ppo") == [
+        "CartPole-v1",
+        "LunarLander-v3",
+        "Pendulum-v1",
+        "BipedalWalker-v3",
+    ]
+    assert [curves.points("ppo", e) for e in curves.lab_envs("ppo")] == [9, 7, 7, 7]
 
 
 def test_the_band_was_made_with_the_current_settings():
     bands = curves.load_bands(LABS)  # raises if any setting drifted
     for lab in LABS:
-        for env_id in ENVS:
+        for env_id in curves.lab_envs(lab):
             band = bands["labs"][lab][env_id]
             assert band["settings"] == curves.settings(lab, env_id)
             assert band["evaluation"] == curves.evaluation(lab, env_id)
@@ -36,7 +45,7 @@ def test_the_band_was_made_with_the_current_settings():
 def test_the_band_is_what_the_committed_reference_runs_give():
     bands = json.loads(BANDS.read_text())
     for lab in LABS:
-        for env_id in ENVS:
+        for env_id in curves.lab_envs(lab):
             assert band_of(lab, env_id)["stats"] == pytest.approx(
                 bands["labs"][lab][env_id]["stats"]
             )
@@ -184,31 +193,35 @@ def test_cli_only_curves_for_one_lab(tmp_path):
     )
     assert "vpg: 0 / 30" in result.stdout
     names = [t["name"] for t in json.loads(out.read_text())["tests"]]
-    assert names == [f"vpg/curve/{env_id}" for env_id in ENVS]
+    assert names == [f"vpg/curve/{env_id}" for env_id in curves.lab_envs("vpg")]
 
 
 @pytest.mark.parametrize("lab", LABS)
 def test_the_committed_reference_runs_are_what_the_reference_trains(lab, tmp_path):
-    # The first epochs of seed 0 on CartPole-v1: a change to solutions/ or to the
-    # training loop shows here; rerun python -m grader.make_results after one.
+    # The first epochs of seed 0 on the lab's first env (CartPole-v1 for most): a change to
+    # solutions/ or to the training loop shows here; rerun python -m grader.make_results after.
     from grader.make_results import run_dir
     from spinup_lite.plot import read_progress
 
+    env_id = curves.lab_envs(lab)[0]
     job = dict(
-        curves.make_job(lab, ROOT / "solutions" / f"{lab}.py", "CartPole-v1", 0),
+        curves.make_job(lab, ROOT / "solutions" / f"{lab}.py", env_id, 0),
         output_dir=str(tmp_path),
     )
     # Up to the first snapshot: the run's table, and what the grader measures playing it.
+    # (With --anneal_lr the learning rate depends on the run's length: it runs whole.)
     first = job["evaluation"]["epochs"][0]
-    job["settings"] = {**job["settings"], "epochs": first + 1}
+    if not get_lab(lab).resolve({})["anneal_lr"]:
+        job["settings"] = {**job["settings"], "epochs": first + 1}
     job["evaluation"] = {**job["evaluation"], "epochs": [first]}
     (result,) = train_all([job])
-    committed = read_progress(run_dir("CartPole-v1", lab, 0) / "progress.txt")
+    committed = read_progress(run_dir(env_id, lab, 0) / "progress.txt")
     # progress.txt keeps 6 significant digits.
-    assert result["returns"] == pytest.approx(
-        list(committed["AverageEpRet"][: first + 1]), rel=1e-5
+    ran = len(result["returns"])
+    assert ran > first and result["returns"] == pytest.approx(
+        list(committed["AverageEpRet"][:ran]), rel=1e-5
     )
-    evaluated = json.loads((run_dir("CartPole-v1", lab, 0) / "evaluation.json").read_text())
+    evaluated = json.loads((run_dir(env_id, lab, 0) / "evaluation.json").read_text())
     assert result["evaluated"][0] == pytest.approx(evaluated["evaluated"][0])
 
 

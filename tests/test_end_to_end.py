@@ -126,6 +126,8 @@ def tiny_run(algo, env_id="CartPole-v1", seed=0, **kwargs):
         settings["train_pi_iters"] = 3
     if get_lab(algo).num_envs > 1:  # A2C's 8 envs: 300 steps would not divide among them
         settings["num_envs"] = 2
+    if "num_minibatches" in get_lab(algo).settings:  # ppo_mb's 32 would not divide 300 either
+        settings["num_minibatches"] = 4
     return train(get_lab(algo), load_impl(algo, "solutions"), env_id, **{**settings, **kwargs})
 
 

@@ -14,6 +14,7 @@ from grader.grade import grade
 from grader.implementations import materialise
 from spinup_lite.actor_critic import MLPActorCritic
 from spinup_lite.envs import make_env
+from spinup_lite.numpy_policy import NumpyActor
 
 from .helpers import ROOT
 
@@ -138,6 +139,42 @@ def test_a_snapshot_that_is_not_the_actors_weights_is_refused(
     with pytest.raises(evaluate.BadSnapshotError, match=message):
         load(path, cartpole)
     assert "this ran" not in capsys.readouterr().out
+
+
+@pytest.mark.parametrize(
+    "stats, message",
+    [
+        (None, "the actor's parameters and the observation statistics"),
+        ({"obs_norm.mean": np.zeros(4), "obs_norm.var": -np.ones(4)}, "variance is negative"),
+        (
+            {"obs_norm.mean": np.zeros(4, np.float32), "obs_norm.var": np.ones(4, np.float32)},
+            "obs_norm.mean is not a finite float64 array",
+        ),
+        ({"obs_norm.mean": np.zeros(3), "obs_norm.var": np.ones(3)}, "of the actor's shape"),
+    ],
+)
+def test_a_norm_obs_snapshot_needs_sound_observation_statistics(stats, message, cartpole, tmp_path):
+    path = tmp_path / "snap.npz"
+    np.savez(path, **actor_arrays(cartpole), **(stats or {}))
+    with pytest.raises(evaluate.BadSnapshotError, match=message):
+        evaluate.load_actor(path, cartpole, {"norm_obs": True}, np.random.default_rng(0))
+
+
+def test_a_norm_obs_snapshot_plays_on_normalised_observations(cartpole, tmp_path):
+    from spinup_lite.normalize import ObsNormalizer, normalized
+
+    torch.manual_seed(0)
+    ac = MLPActorCritic(cartpole.observation_space, cartpole.action_space, [32, 32])
+    norm = ObsNormalizer((4,))
+    norm(np.random.default_rng(0).normal(3.0, 2.0, size=(50, 4)))
+    evaluate.save_snapshot(str(tmp_path / "snap"), 0, ac, norm)
+    path = evaluate.snapshot_path(str(tmp_path / "snap"), 0)
+    actor = evaluate.load_actor(path, cartpole, {"norm_obs": True}, np.random.default_rng(1))
+    plain = NumpyActor.from_module(ac.pi, np.random.default_rng(1))
+    for obs in np.random.default_rng(2).normal(3.0, 2.0, size=(20, 4)):
+        got, _ = actor.act(obs)
+        want, _ = plain.act(normalized(obs, norm.rms.mean, norm.rms.var))
+        assert got == want
 
 
 def test_an_oversized_snapshot_is_refused_before_it_is_read(cartpole, tmp_path):

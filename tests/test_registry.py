@@ -32,14 +32,15 @@ def test_a_registered_lab_has_every_part(name):
     assert set(tests.MUST_CATCH) == set(tests.MUTANTS)
     names = {c.name for c in module.CHECKS}
     assert all(checks <= names for checks in tests.MUST_CATCH.values())
-    # Its curve settings on every env, the reference band and runs made with them, and
-    # the calibration of its curve checks.
-    assert set(lab.curves) == set(curves.ENVS)
+    # The envs that grade it, among the grader's, their points, the reference band and runs
+    # made with its curve settings, and the calibration of its curve checks.
+    assert curves.lab_envs(name) and set(lab.curves) <= set(curves.ENVS)
+    assert sum(curves.points(name, env_id) for env_id in curves.lab_envs(name)) == 30
     curves.load_bands([name])  # raises when the band is missing or stale
-    for env_id in curves.ENVS:
+    for env_id in curves.lab_envs(name):
         assert (ROOT / "results" / "runs" / env_id / name / "seed0" / "progress.txt").is_file()
     summary = json.loads((ROOT / "results" / "calibration" / "summary.json").read_text())
-    for env_id in curves.ENVS:
+    for env_id in curves.lab_envs(name):
         assert summary["false_failures"][f"{name} {env_id}"]["trials"] > 0
 
 
@@ -50,6 +51,7 @@ def test_every_column_a_lab_declares_is_in_its_table(name):
     lab = get_lab(name)
     small = {"steps_per_epoch": 200, "epochs": 1, "train_v_iters": 2}
     small.update({"train_pi_iters": 2} if "train_pi_iters" in lab.settings else {})
+    small.update({"num_minibatches": 4} if "num_minibatches" in lab.settings else {})
     (row,) = train(lab, load_impl(name, "solutions"), "CartPole-v1", quiet=True, **small)
     assert set(lab.columns) <= set(row)
 

@@ -10,6 +10,7 @@ import torch
 
 import test as test_script
 import train as train_script
+from grader import evaluate as grader_evaluate
 from spinup_lite.algos import get_lab, train
 from spinup_lite.buffer import GAEBuffer
 from spinup_lite.checkpoint import load_actor_critic
@@ -71,7 +72,16 @@ def test_frozen_observations_apply_the_saved_statistics_and_never_update_them():
 def test_a_norm_obs_policy_tests_as_well_as_it_trained(tmp_path, capsys):
     run = tmp_path / "runs" / "norm" / "norm_s0"
     settings = dict(epochs=12, steps_per_epoch=2000, norm_obs=True, quiet=True, seed=0)
-    rows = train(PPO, SOLUTION, "OffsetCartPole-v0", output_dir=str(run), **settings)
+    # The grader's snapshot of the last epoch's policy, as its curve checks save it.
+    prefix = str(tmp_path / "snapshot")
+
+    def on_epoch(epoch, ac, obs_norm):
+        if epoch == settings["epochs"] - 1:
+            grader_evaluate.save_snapshot(prefix, epoch, ac, obs_norm)
+
+    rows = train(
+        PPO, SOLUTION, "OffsetCartPole-v0", output_dir=str(run), on_epoch=on_epoch, **settings
+    )
     trained = rows[-1]["AverageEpRet"]
     assert trained > 100, rows  # it learned: there is something to reproduce
 
@@ -89,6 +99,16 @@ def test_a_norm_obs_policy_tests_as_well_as_it_trained(tmp_path, capsys):
     env = make_env("OffsetCartPole-v0")
     raw_returns, _ = test_script.run_episodes(ac, env, 10, False, seed=0)
     assert np.mean(raw_returns) < 0.5 * tested, (raw_returns, tested)
+
+    # The grader plays its snapshot with the statistics saved in it, as test.py does.
+    snapshot = grader_evaluate.snapshot_path(prefix, settings["epochs"] - 1)
+    rng = np.random.default_rng(0)
+    actor = grader_evaluate.load_actor(snapshot, env, {"norm_obs": True}, rng)
+    played = grader_evaluate.play(actor, env, episodes=10, max_ep_len=1000, seed=0)
+    assert np.mean(played) > 0.6 * trained, (played, trained)
+    # A snapshot of a --norm_obs run is not taken for a plain actor's, nor the reverse.
+    with pytest.raises(grader_evaluate.BadSnapshotError, match="actor's parameters"):
+        grader_evaluate.load_actor(snapshot, env, {"norm_obs": False}, rng)
 
 
 def test_norm_reward_scales_the_buffer_but_not_the_logged_return(monkeypatch):

@@ -4,7 +4,8 @@ A lab's grading module declares
 
 - ``TASKS``: each run of a student function on a frozen case;
 - ``CHECKS``: the numbers checks, with points summing to ``checks.NUMBERS_POINTS``;
-- ``LOSS_PI_ARGS`` and ``INFO_KEYS``: how loss_pi_fn is called, and what its pi_info holds.
+- ``LOSS_PI_ARGS`` and ``INFO_KEYS``: how loss_pi_fn is called, and what its pi_info holds;
+- ``LOSS_V_ARGS``, where loss_v_fn takes more than ``(data, ac)``: how it is called.
 
 Its self-test (mutants and correct alternatives) is in ``grader/selftest/<lab>.py``.
 """

@@ -121,7 +121,8 @@ class Lab:
     # log_std
     network: dict = field(default_factory=dict)
     initial_state: Callable[[dict], dict] = lambda settings: {}
-    # env id -> the settings the grader's curve check uses on it, beyond grader.curves.ENVS's
+    # env id -> the settings the grader's curve check uses on it, beyond grader.curves.ENVS's;
+    # its keys are the envs that grade the lab
     curves: dict[str, dict] = field(default_factory=dict)
     # results/README.md compares this lab's reference with that lab's, under this note
     compare_with: str | None = None

@@ -57,8 +57,9 @@ def train(
         quiet: don't print the epoch table.
         progress: ``"table"`` prints the table each epoch; ``"bar"`` one line with an ETA.
         tensorboard: also write the table to ``<output_dir>/tb`` for TensorBoard.
-        on_epoch: if given, called as ``on_epoch(epoch, ac)`` after each epoch's update
-            (the grader saves snapshots of the policy with it).
+        on_epoch: if given, called as ``on_epoch(epoch, ac, obs_norm)`` after each epoch's
+            update, ``obs_norm`` the ``--norm_obs`` statistics or None (the grader saves
+            snapshots of the policy with it).
         settings: the lab's settings (``lab.all_settings()``); the rest keep their defaults.
     """
     settings = lab.resolve(settings)
@@ -102,7 +103,7 @@ def train(
             stop_episodes(run)
             end_epoch(run, epoch, lab.columns, measured, critic=lab.critic)
             if on_epoch is not None:
-                on_epoch(epoch, run.ac)
+                on_epoch(epoch, run.ac, run.obs_norm)
     finally:
         close_run(run)
     return run.history
