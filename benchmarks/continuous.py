@@ -285,34 +285,34 @@ def report() -> None:
             )
     aggregate = ["| algo | envs | runs per env | IQM of normalised final return [95% CI] |"]
     aggregate.append("|---|---|---|---|")
-    randoms = {env_id: random_return(env_id) for env_id in {e for e, _ in runs}}
+    randoms = {env_id: random_return(env_id) for env_id in {e for e, _ in runs} | set(peers)}
+
+    def normalised(env_id, value):
+        return (value - randoms[env_id]) / (TARGETS[env_id] - randoms[env_id])
+
     for algo in ALGOS:
         envs = [e for (e, a) in runs if a == algo]
         if not envs:
             continue
         n = min(len(runs[(e, algo)]) for e in envs)
         scores = np.array(
-            [
-                [
-                    (s["final"] - randoms[e]) / (TARGETS[e] - randoms[e])
-                    for s in list(runs[(e, algo)].values())[:n]
-                ]
-                for e in envs
-            ]
+            [[normalised(e, s["final"]) for s in list(runs[(e, algo)].values())[:n]] for e in envs]
         ).T
         point, low, high = iqm_interval(scores)
         aggregate.append(
             f"| {algo} | {', '.join(envs)} | {n} | {point:.2f} [{low:.2f}, {high:.2f}] |"
         )
     peer_rows = [
-        "| env | steps | seeds | ppo_mb final | SB3 PPO (Zoo) final | return ratio | "
+        "| env | steps | seeds | ppo_mb final | SB3 PPO (Zoo) final | normalised-return ratio | "
         "ppo_mb s | SB3 s | wall-time ratio (SB3 / ppo_mb) | Zoo entry |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for env_id, p in peers.items():
         ours, theirs = p["ppo_mb"], p["sb3"]
         ratio = np.mean([t["seconds"] for t in theirs]) / np.mean([o["seconds"] for o in ours])
-        back = np.mean([o["final"] for o in ours]) / np.mean([t["final"] for t in theirs])
+        back = normalised(env_id, np.mean([o["final"] for o in ours])) / normalised(
+            env_id, np.mean([t["final"] for t in theirs])
+        )
         peer_rows.append(
             f"| {env_id} | {p['steps']:,} | {len(ours)} | {mean_sd([o['final'] for o in ours])} | "
             f"{mean_sd([t['final'] for t in theirs])} | {back:.2f} | "
@@ -359,9 +359,12 @@ over every run of every env the algo ran, with a 95% stratified-bootstrap interv
 
 ## Peer: Stable-Baselines3's PPO with the RL Zoo's settings
 
-At a reduced budget, same seeds, in the same run (`--peers`): the return ratio is
-ppo_mb's final return over SB3's (SB3's: the mean return of its last 10 episodes);
-the wall-time ratio is SB3's over ppo_mb's.
+At a reduced budget, same seeds, in the same run (`--peers`): SB3's final return is
+the mean return of its last 10 episodes; the return ratio is ppo_mb's over SB3's,
+each normalised as above (a ratio of raw returns means nothing where they are
+negative); the wall-time ratio is SB3's over ppo_mb's. The Zoo's settings are tuned
+per env (for HalfCheetah: 256 × 256 ReLU networks, log-std starting at −2, 20
+passes); ppo_mb keeps CleanRL's, which are the same for every env.
 
 {peers}
 

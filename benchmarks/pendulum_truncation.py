@@ -9,6 +9,7 @@ does). Prints, per run: final AverageEpRet, the mean of the last 5 epochs, the f
 epoch at or above -200 (None: never) and the wall time.
 """
 
+import argparse
 import json
 import multiprocessing as mp
 
@@ -41,6 +42,7 @@ def job(args):
 
 
 if __name__ == "__main__":
+    argparse.ArgumentParser(description=__doc__.splitlines()[0]).parse_args()
     variants = {
         "cleanrl_defaults": ("Pendulum-v1", {}),
         "gamma_0.9": ("Pendulum-v1", {"gamma": 0.9}),
