@@ -100,15 +100,16 @@ def train(labs, envs):
 
 def run_reference(jobs: list[dict]):
     """Train reference ``jobs`` into their output_dir, keeping the tables but not model.pt
-    (the tables are what results/ promises; the weights are big). The wall time, or False
-    if a run failed (each failure is printed)."""
+    or model_best.pt (the tables are what results/ promises; the weights are big). The wall
+    time, or False if a run failed (each failure is printed)."""
     start = time.time()
     results = curves.train_all(
         jobs, progress=lambda job, result: print(curves.describe(job, result), flush=True)
     )
     wall = time.time() - start
     for job, result in zip(jobs, results):
-        (Path(job["output_dir"]) / "model.pt").unlink(missing_ok=True)
+        for weights in ("model.pt", "model_best.pt"):
+            (Path(job["output_dir"]) / weights).unlink(missing_ok=True)
         if "score" in result:
             evaluated = {k: result[k] for k in ("evaluated", "score")}
             record = {**job["evaluation"], **evaluated}

@@ -104,7 +104,8 @@ def update_rule(
        index tensors that cover the rollout once) take one step on the minibatch
        ``{k: v[idx] for k, v in data.items()}``: zero_grad; ``loss = loss_pi +
        vf_coef · loss_v``; backward; ``mpi_avg_grads(ac)``;
-       ``torch.nn.utils.clip_grad_norm_(ac.parameters(), max_grad_norm)``; step.
+       clip the global gradient norm of every parameter to ``max_grad_norm``
+       (``torch.nn.utils.clip_grad_norm_``); step.
     3. ``logger.store(LossPi=..., LossV=..., KL=..., Entropy=..., ClipFrac=...,
        DeltaLossPi=..., DeltaLossV=...)`` with floats (see the module docstring).
     """

@@ -4,10 +4,16 @@ from __future__ import annotations
 
 import difflib
 import functools
+import os
 import sys
 
 import gymnasium as gym
 import numpy as np
+
+# MuJoCo renders through GLFW by default, which needs a display; with none (a server, CI)
+# its EGL backend renders off-screen, so --video works there too. Set before MuJoCo loads.
+if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+    os.environ.setdefault("MUJOCO_GL", "egl")
 from gymnasium import spaces
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv
 from gymnasium.vector.utils import batch_space

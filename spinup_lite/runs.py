@@ -75,7 +75,12 @@ def load_policy(run: str, best: bool = False):
     if not os.path.isfile(path):
         sys.exit(
             f"error: {run} has no {os.path.basename(path)}"
-            + (" (it was trained before there was one)" if best else "")
+            + (
+                ": no epoch of it finished an episode, so none had a best AverageEpRet "
+                "(or it was trained before there was one); play model.pt instead"
+                if best
+                else ""
+            )
         )
     ac, ckpt = load_actor_critic(path)
     return ac, ckpt, path
