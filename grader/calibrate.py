@@ -73,7 +73,7 @@ def train(labs, envs, fresh: int, variants=None) -> None:
     with tempfile.TemporaryDirectory(prefix="calibrate_") as tmp:
         jobs = []
         for lab in labs:
-            graded = [env_id for env_id in envs if env_id in lab_envs(lab)]
+            graded = lab_envs(lab, envs)
             for env_id in graded:
                 jobs += [
                     dict(
@@ -132,7 +132,7 @@ def summarise(labs, envs) -> dict:
     runs = done_runs()
     out = {"false_failures": {}, "implementations": {}}
     for lab in labs:
-        for env_id in [env_id for env_id in envs if env_id in lab_envs(lab)]:
+        for env_id in lab_envs(lab, envs):
             band = bands[lab][env_id]
             fresh = [
                 r["score"]
@@ -160,7 +160,7 @@ def summarise(labs, envs) -> dict:
             if mlab != lab:
                 continue
             verdicts = {}
-            for env_id in [env_id for env_id in envs if env_id in lab_envs(lab)]:
+            for env_id in lab_envs(lab, envs):
                 records = [runs.get((name, lab, env_id, seed)) for seed in SEEDS]
                 if any(r is None for r in records):
                     verdicts[env_id] = None  # not run (yet)

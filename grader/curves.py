@@ -78,9 +78,14 @@ ENVS = {
 }
 
 
-def lab_envs(lab: str) -> list[str]:
-    """The envs whose curve checks grade ``lab`` (those of its ``curves``), in ENVS's order."""
-    return [env_id for env_id in ENVS if env_id in get_lab(lab).curves]
+def lab_envs(lab: str, among=None) -> list[str]:
+    """The envs whose curve checks grade ``lab`` (those of its ``curves``), in ENVS's order;
+    only those of ``among``, when given."""
+    return [
+        env_id
+        for env_id in ENVS
+        if env_id in get_lab(lab).curves and (among is None or env_id in among)
+    ]
 
 
 def points(lab: str, env_id: str) -> float:
@@ -416,7 +421,7 @@ def grade_curves(folder: Path, labs, envs=None, progress=None) -> dict[str, tupl
     verdicts, jobs = {}, []
     for lab in labs:
         path = Path(folder) / f"{lab}.py"
-        for env_id in [e for e in lab_envs(lab) if envs is None or e in envs]:
+        for env_id in lab_envs(lab, envs):
             if not path.is_file():
                 verdicts[check_name(lab, env_id)] = (
                     False,

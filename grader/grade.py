@@ -112,7 +112,7 @@ def grade(
             say(f"{', '.join(code_labs)}: {n} numbers checks on frozen batches (seconds)")
             graded += grade_numbers(folder, code_labs)
     if only in (None, "curves") and code_labs:
-        checks = [(lab, e) for lab in code_labs for e in lab_envs(lab) if not envs or e in envs]
+        checks = [(lab, e) for lab in code_labs for e in lab_envs(lab, envs)]
         say(
             f"learning curves: {len(checks) * len(SEEDS)} training runs of "
             f"{', '.join(code_labs)} on {len({e for _, e in checks})} env(s), each line below "
