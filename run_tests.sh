@@ -5,4 +5,5 @@ cd "$(dirname "$0")"
 scripts/setup.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
-MPLBACKEND=Agg .venv/bin/python -m pytest -n 2 "$@"
+# --durations: the slowest tests, at the end of the log, to keep the suite within CI's time.
+MPLBACKEND=Agg .venv/bin/python -m pytest -n 2 --durations=25 "$@"

@@ -9,14 +9,20 @@
 Every run trains ``solutions/<algo>.py`` with the lab's own defaults (ppo_mb's are
 CleanRL's continuous settings) on one env for the env's step budget (``BUDGETS``:
 equal for every algo), one process and one torch thread each, ``--procs`` at a
-time. Its table goes to ``results/continuous/runs/<env>/<algo>/seed<k>/``; a run
-whose table is complete is not redone, so an interrupted benchmark resumes.
+time. Episodes are the env's own: ``max_ep_len`` is its Gymnasium time limit, not
+the core's 1000 (which would cut BipedalWalker-v3's 1600-step episodes; it is the
+same thing for the other five, whose limits are at most 1000). A run's table goes
+to ``results/continuous/runs/<env>/<algo>/seed<k>/``; a run whose table is
+complete is not redone, so an interrupted benchmark resumes.
+
 Then ``results/continuous/README.md`` is written from every run there: final
 return (the mean AverageEpRet of the last 5 epochs), learning score (the mean
 AverageEpRet over all epochs) and wall time, as mean ± std over the seeds; the
-first step at which a run's AverageEpRet reached the issue's target; one plot
-per env; and an IQM over envs of the return normalised so that a random policy
-is 0 and the target is 1, with a 95% stratified-bootstrap interval (rliable's,
+first step at which the mean AverageEpRet of the last 5 epochs reached the
+issue's target (an epoch of BipedalWalker-v3 holds one or two episodes, too few
+to call one epoch a success); one plot per env; and an IQM over envs of the
+return normalised so that a random policy is 0 and the target is 1, with a 95%
+stratified-bootstrap interval (rliable's,
 when the ``bench`` extra is installed: ``pip install -e ".[bench]"``).
 
 ``--peers`` also trains Stable-Baselines3's PPO with the RL Zoo's settings for the
@@ -88,6 +94,13 @@ def epochs_for(algo: str, steps: int) -> int:
     return steps // get_lab(algo).resolve({})["steps_per_epoch"]
 
 
+def episode_limit(env_id: str) -> int:
+    """The env's own time limit, which every run keeps (the same for SB3's runs)."""
+    import gymnasium as gym
+
+    return gym.spec(env_id).max_episode_steps
+
+
 def train_one(algo: str, env_id: str, seed: int, steps: int, folder: str) -> dict:
     """One run of ``solutions/<algo>.py`` (in a worker process): its summary."""
     import torch
@@ -106,6 +119,7 @@ def train_one(algo: str, env_id: str, seed: int, steps: int, folder: str) -> dic
         epochs=epochs_for(algo, steps),
         output_dir=str(out),
         quiet=True,
+        max_ep_len=episode_limit(env_id),
     )
     (out / "model.pt").unlink(missing_ok=True)  # the tables are what the report reads
     (out / "model_best.pt").unlink(missing_ok=True)
@@ -240,15 +254,18 @@ def mean_sd(values) -> str:
 
 
 def first_reaching(summary: dict, target: float):
-    """The first step count at whose epoch AverageEpRet ≥ target (None: never)."""
-    for steps, ret in zip(summary["steps"], summary["returns"]):
-        if np.isfinite(ret) and ret >= target:
-            return steps
+    """The first step count at which the mean AverageEpRet of the last FINAL_EPOCHS epochs
+    (the window of the final return) is ≥ target (None: never)."""
+    returns = np.asarray(summary["returns"], dtype=float)
+    for end in range(FINAL_EPOCHS, len(returns) + 1):
+        window = returns[end - FINAL_EPOCHS : end]
+        if np.isfinite(window).any() and np.nanmean(window) >= target:
+            return summary["steps"][end - 1]
     return None
 
 
-def report() -> None:
-    """results/continuous/README.md, summary.json and the plots, from every run there."""
+def finished_runs() -> dict:
+    """``{(env_id, algo): {seed: summary}}`` for every complete run under runs/."""
     runs: dict = {}
     for env_id in BUDGETS:
         for algo in ALGOS:
@@ -259,7 +276,11 @@ def report() -> None:
             )
             if seeds:
                 runs[(env_id, algo)] = {s: summarise_run(run_dir(env_id, algo, s)) for s in seeds}
-    peers = json.loads((OUT / "peers.json").read_text()) if (OUT / "peers.json").is_file() else {}
+    return runs
+
+
+def results_table(runs: dict) -> str:
+    """The report's main table: one row per env and algo, and CleanRL's quoted rows."""
     rows = [
         "| env | algo | steps | seeds | final return | learning score | wall s per run | "
         "target | reached it (seeds) | first step at target, per seed |",
@@ -283,6 +304,13 @@ def report() -> None:
                 f"| {env_id} | CleanRL (quoted, MuJoCo v4) | 1,000,000 | - | {mean:.0f} ± {sd:.0f} "
                 f"| - | {minutes * 60:.0f} | - | - | - |"
             )
+    return "\n".join(rows)
+
+
+def report() -> None:
+    """results/continuous/README.md, summary.json and the plots, from every run there."""
+    runs = finished_runs()
+    peers = json.loads((OUT / "peers.json").read_text()) if (OUT / "peers.json").is_file() else {}
     aggregate = ["| algo | envs | runs per env | IQM of normalised final return [95% CI] |"]
     aggregate.append("|---|---|---|---|")
     randoms = {env_id: random_return(env_id) for env_id in {e for e, _ in runs} | set(peers)}
@@ -329,7 +357,7 @@ def report() -> None:
     (OUT / "summary.json").write_text(json.dumps({"runs": summary, "random": randoms}) + "\n")
     (OUT / "README.md").write_text(
         README.format(
-            table="\n".join(rows),
+            table=results_table(runs),
             aggregate="\n".join(aggregate),
             randoms=", ".join(f"{e} {r:.0f}" for e, r in sorted(randoms.items())),
             peers="\n".join(peer_rows) if peers else "Not run yet (`--peers`).",
@@ -345,7 +373,9 @@ Written by `python benchmarks/continuous.py --report` from the runs under `runs/
 this machine: 2 cores, two runs at a time). Final return: mean AverageEpRet of the
 last {final} epochs; learning score: mean AverageEpRet over every epoch; both as mean
 ± sd over the seeds. The target is the issue's (CleanRL's published 1M-step figures
-for MuJoCo).
+for MuJoCo); a run reached it at the first step where the mean AverageEpRet of its
+last {final} epochs was at or above it. Episodes end at the env's own time limit
+(1600 steps for BipedalWalker-v3).
 
 {table}
 
