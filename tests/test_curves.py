@@ -178,12 +178,16 @@ def test_a_mutant_that_unlearns_fails_the_cartpole_curve(name, tmp_path):
     assert not g.result.passed and "learns more slowly" in g.result.message
 
 
-def test_the_reference_passes_every_curve_check():
-    # The full curve grading of every lab: a few minutes on 2 cores.
-    graded = grade(ROOT / "solutions", labs=LABS, only="curves")
+@pytest.mark.parametrize("lab", LABS)
+def test_the_reference_passes_every_curve_check(lab):
+    # The full curve grading of one lab, on the grading seeds: a minute or more on 2 cores
+    # (about 11 minutes for all of them). One test per lab, so the workers share them out.
+    graded = grade(ROOT / "solutions", labs=[lab], only="curves")
     failed = [(g.check.name, g.result.message) for g in graded if not g.result.passed]
     assert not failed
-    assert summary(graded)["score"] == len(LABS) * CURVE_POINTS
+    names = [curves.check_name(lab, env_id) for env_id in curves.lab_envs(lab)]
+    assert [g.check.name for g in graded] == names
+    assert summary(graded)["score"] == CURVE_POINTS
 
 
 def test_cli_only_curves_for_one_lab(tmp_path):

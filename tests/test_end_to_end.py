@@ -217,8 +217,11 @@ def test_every_env_the_readme_names_trains_tests_and_records_video(env_id, workd
     run_script(
         ROOT / "train.py", "--env", env_id, "--algo", "ppo", "--exp_name", "env",
         "--impl", "solutions", "--no_plot", "--epochs", "1", "--steps_per_epoch", "200",
-        "--train_pi_iters", "2", "--train_v_iters", "2", cwd=workdir, check=0,
+        "--train_pi_iters", "2", "--train_v_iters", "2", "--max_ep_len", "200",
+        cwd=workdir, check=0,
     )  # fmt: skip
+    # test.py cuts its episodes where training did (max_ep_len, kept in model.pt): a
+    # 200-frame video, not HalfCheetah's 1000 frames rendered in software (two minutes).
     out = run_script(
         ROOT / "test.py", "--exp_name", "env", "--episodes", "1", "--video", cwd=workdir, check=0
     ).stdout
