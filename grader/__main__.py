@@ -94,7 +94,8 @@ def main(argv=None) -> int:
         choices=[*LABS, *NOTEBOOKS],
         action="append",
         help=f"grade this lab (repeat for several; default: {', '.join(DEFAULT_LABS)}), or "
-        f"a lecture notebook ({', '.join(NOTEBOOKS)})",
+        f"a lecture notebook ({', '.join(NOTEBOOKS)}; not in the student handout, where the "
+        "notebooks' own cells check each answer's form and the autograder its value)",
     )
     parser.add_argument(
         "--out", default=str(DEFAULT_OUT), help="where to write results.json (and its summary)"

@@ -24,17 +24,37 @@ from spinup_lite.checkpoint import space_from_dict, space_to_dict
 
 N = 256  # samples per batch
 
+# The precision the numbers checks run in. Cases are stored in float32 (the training loop's
+# dtype) and cast exactly to float64 in the worker; there, rounding differences between CPUs,
+# kernels and thread counts are ~1e-12 relative even after CG amplifies them, against
+# tolerances of 1e-4 (tests/test_portability.py measures both).
+DTYPE = torch.float64
+
 DISCRETE = (spaces.Box(-3, 3, (4,), np.float32), spaces.Discrete(2))  # shaped like CartPole
 BOX = (spaces.Box(-3, 3, (3,), np.float32), spaces.Box(-2, 2, (2,), np.float32))
 
 
 def build_ac(case: dict, weights: str = "state_dict") -> MLPActorCritic:
-    """The frozen actor-critic of ``case`` (``weights="old_state_dict"``: its old policy's)."""
+    """The frozen actor-critic of ``case`` (``weights="old_state_dict"``: its old policy's),
+    in the dtype of its weights."""
     ac = MLPActorCritic(
         space_from_dict(case["obs_space"]), space_from_dict(case["act_space"]), case["hidden_sizes"]
     )
+    ac.to(next(iter(case[weights].values())).dtype)
     ac.load_state_dict(case[weights])
     return ac
+
+
+def in_dtype(value, dtype: torch.dtype):
+    """A case (or any nest of dicts and tensors) with every floating tensor cast to ``dtype``.
+
+    float32 -> float64 is exact, so the frozen batches are the same numbers in both.
+    """
+    if isinstance(value, dict):
+        return {k: in_dtype(v, dtype) for k, v in value.items()}
+    if isinstance(value, torch.Tensor) and value.is_floating_point():
+        return value.to(dtype)
+    return value
 
 
 def _packed(obs_space, act_space, ac, data: dict, **extra) -> dict:

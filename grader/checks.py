@@ -116,12 +116,20 @@ def judge_loss_value(what, n=256, extra=""):
 
 
 def judge_info(keys):
+    """Every pi_info value matches the reference's, or another reading that the lab's
+    docstring accepts (``info_also``, from the lab's ``READINGS``)."""
+
     @per_task("loss_pi_fn on batch {tid}", "matches the reference")
     def judge(tid, out, want):
         for k in keys:
-            got, want_k = out["info"][k], want["info"][k]
-            if not close(got, want_k):
-                return f"pi_info['{k}'] is {fmt(got)} on batch {tid}; expected {fmt(want_k)}."
+            got = out["info"][k]
+            accepted = [want["info"][k], *want.get("info_also", {}).get(k, [])]
+            if not any(close(got, a) for a in accepted):
+                return (
+                    f"pi_info['{k}'] is {fmt(got)} on batch {tid}; expected "
+                    + " or ".join(fmt(a) for a in accepted)
+                    + "."
+                )
         return None
 
     return judge
@@ -292,10 +300,13 @@ def judge_logged(keys):
             if not any(
                 len(got) == len(a) and close(got, a, rtol=1e-3, atol=1e-5) for a in accepted
             ):
+                # Only where the docstring accepts readings at other times is "when" the
+                # question; a value that is simply wrong is not sent to read about timing.
+                when = " (see the docstring for when each is measured)" if accepted[1:] else ""
                 return (
                     f"update_rule stored {k}={got} (batch {tid}); expected "
                     + " or ".join(str([round(w, 6) for w in a]) for a in accepted)
-                    + " (see the docstring for when each is measured)."
+                    + f"{when}."
                 )
         return None
 

@@ -28,7 +28,7 @@ import numpy as np
 
 from spinup_lite.algos import LABS, get_lab
 
-from . import evaluate
+from . import evaluate, limits
 from .checks import Check
 from .sandbox import MAX_OUTPUT_BYTES, SANDBOX, log_tail, private_dir, spawn, stop
 
@@ -42,8 +42,9 @@ BAND_SEEDS = tuple(range(30))
 Z = 3.0
 
 # Per env: its weight (a lab's CURVE_POINTS are shared out over the envs it is graded on
-# in proportion), the wall-clock limit of one run, the settings every lab trains with
-# there, and how its runs are played (``snapshots`` policies per run, ``episodes``
+# in proportion), the CPU-time limit of one run (``cpu_s``: at least CPU_FACTOR times what
+# the reference's runs use there, grader/data/reference_cpu.json), the settings every lab
+# trains with there, and how its runs are played (``snapshots`` policies per run, ``episodes``
 # episodes each). Which envs grade a lab, and its own settings on each (where its
 # defaults can't learn within the budget), are in its declaration, ``Lab.curves``
 # (spinup_lite/algos/<lab>.py): the first labs are graded on the first four.
@@ -54,26 +55,26 @@ Z = 3.0
 # which shows early, so they get fewer epochs (grader/README.md, "Calibration").
 ENVS = {
     "CartPole-v1": dict(
-        weight=9, limit_s=60, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=10)
+        weight=9, cpu_s=60, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=10)
     ),
     "LunarLander-v3": dict(
-        weight=7, limit_s=90, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=5)
+        weight=7, cpu_s=90, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=5)
     ),
     # The usual Pendulum settings: its reward depends on the state now, so a short
     # horizon (gamma 0.9) is enough; a wider net learns faster.
     "Pendulum-v1": dict(
         weight=7,
-        limit_s=90,
+        cpu_s=90,
         every_lab=dict(epochs=15, gamma=0.9, lam=0.95, hidden_sizes=[64, 64]),
         evaluation=dict(snapshots=3, episodes=5),
     ),
     # A walker that stands still plays 1000 steps an episode: few episodes, few snapshots.
     "BipedalWalker-v3": dict(
-        weight=7, limit_s=90, every_lab=dict(epochs=8), evaluation=dict(snapshots=3, episodes=3)
+        weight=7, cpu_s=90, every_lab=dict(epochs=8), evaluation=dict(snapshots=3, episodes=3)
     ),
     # MuJoCo: a 1000-step episode, so few episodes; learning shows from the first 50k steps.
     "HalfCheetah-v5": dict(
-        weight=7, limit_s=120, every_lab=dict(epochs=30), evaluation=dict(snapshots=3, episodes=3)
+        weight=7, cpu_s=120, every_lab=dict(epochs=30), evaluation=dict(snapshots=3, episodes=3)
     ),
 }
 
@@ -86,6 +87,18 @@ def lab_envs(lab: str, among=None) -> list[str]:
         for env_id in ENVS
         if env_id in get_lab(lab).curves and (among is None or env_id in among)
     ]
+
+
+# A run's limit is CPU time, so that a loaded machine (Gradescope's shared hosts, ten other
+# jobs on the same cores) slows it without failing it. The limits are at least CPU_FACTOR
+# times the reference's CPU time on every env (tests/test_curves.py checks it against
+# grader/data/reference_cpu.json, from python -m grader.reference_cpu), which leaves room
+# for a slower CPU and for correct code written less efficiently than the reference.
+CPU_FACTOR = 4
+# Wall-clock time is only a backstop for hangs (grader.limits.CpuClock): a run whose CPU
+# time has not grown for STALL_S seconds is waiting, not computing.
+STALL_S = 60.0
+REFERENCE_CPU = Path(__file__).resolve().parent / "data" / "reference_cpu.json"
 
 
 def points(lab: str, env_id: str) -> float:
@@ -148,11 +161,13 @@ def make_job(lab, path, env_id, seed, output_dir=None) -> dict:
         settings=settings(lab, env_id),
         evaluation=evaluation(lab, env_id),
         output_dir=output_dir,
-        limit_s=ENVS[env_id]["limit_s"],
+        cpu_s=ENVS[env_id]["cpu_s"],
     )
 
 
-def train_all(jobs: list[dict], procs: int | None = None, progress=None) -> list[dict]:
+def train_all(
+    jobs: list[dict], procs: int | None = None, progress=None, proven_hangs=()
+) -> list[dict]:
     """Run every job, ``procs`` processes at a time; one result per job, in order, whatever
     happens.
 
@@ -164,18 +179,23 @@ def train_all(jobs: list[dict], procs: int | None = None, progress=None) -> list
     Consecutive jobs with the same ``batch`` key train one after another in one
     process: the grader batches the three seeds of a check, since a process
     costs about 2 s to start (torch and its optimisers' imports), a third of a
-    CartPole run. Each job keeps its own ``limit_s``, counted from the end of
-    the one before. A run that passes its limit is killed, and the runs of the
-    same ``group`` (by default the lab) that have not started are skipped: a
-    hanging update would hang them all. A run that fails skips the other seeds
-    of its group on the same env: that check has failed already.
+    CartPole run. Each job keeps its own ``cpu_s``, the CPU time it may use,
+    counted from the end of the one before. A run that uses more is killed, and
+    so are the other seeds of its ``group`` (by default the lab) on the same env:
+    that check has failed already, as it has when a run fails in any other way.
+    The group's runs on other envs still run, unless the slowness is proven to be
+    the student's code: the group is in ``proven_hangs`` (its numbers checks
+    found a function that hung), or the run stalled (its CPU time stopped
+    growing: a sleep, or a blocking read).
     """
     procs = procs or SANDBOX.pool()
     results: list[dict | None] = [None] * len(jobs)
     running: list[_Worker] = []
     with private_dir("grader_curves_") as tmp:
         try:
-            _run_pool(jobs, procs, progress, Path(tmp), results, batches(jobs), running)
+            _run_pool(
+                jobs, procs, progress, Path(tmp), results, batches(jobs), running, proven_hangs
+            )
         finally:  # Ctrl-C, or any error here: no training run outlives the grader
             for worker in running:
                 stop(worker.proc)
@@ -194,19 +214,20 @@ def batches(jobs: list[dict]) -> list[list[int]]:
     return out
 
 
-def _run_pool(jobs, procs, progress, tmp, results, pending, running) -> None:
+def _run_pool(jobs, procs, progress, tmp, results, pending, running, proven_hangs) -> None:
     skip: dict = {}  # group or (group, env) -> why its runs that have not started are skipped
 
     def why_skipped(i):
         return skip.get(group(jobs[i])) or skip.get((group(jobs[i]), jobs[i]["env_id"]))
 
-    def record(i, result, timed_out):
+    def record(i, result, stopped):
         if result is None:  # its process ended before it started
             result = {"error": why_skipped(i) or "not run", "skipped": True}
         results[i] = result
-        if timed_out:
+        if stopped == "stalled" or (stopped == "cpu" and group(jobs[i]) in proven_hangs):
             skip[group(jobs[i])] = (
-                f"not run: an earlier {jobs[i]['lab']} run took longer than its limit"
+                f"not run: an earlier {jobs[i]['lab']} run hung ({jobs[i]['env_id']}, seed "
+                f"{jobs[i]['seed']})"
             )
         elif "error" in result and not result.get("skipped"):
             skip[(group(jobs[i]), jobs[i]["env_id"])] = (
@@ -226,8 +247,8 @@ def _run_pool(jobs, procs, progress, tmp, results, pending, running) -> None:
             if todo:
                 running.append(_Worker(jobs, todo, tmp, procs))
         for worker in list(running):
-            for i, result, timed_out in worker.poll():
-                record(i, result, timed_out)
+            for i, result, stopped in worker.poll():
+                record(i, result, stopped)
             if worker.done:
                 running.remove(worker)
         time.sleep(0.05)
@@ -256,26 +277,28 @@ class _Worker:
         self.log = tmp / f"{idx[0]}.log"
         self.proc = spawn("grader.train_worker", [job_file], self.log, concurrent)
         self.k = 0  # the job it is running now
-        self.deadline = time.monotonic() + jobs[idx[0]]["limit_s"]
+        self.clock = limits.CpuClock(self.proc.pid, STALL_S)  # restarted for each job
         self.done = False
 
-    def poll(self) -> list[tuple[int, dict | None, bool]]:
-        """The jobs that ended since the last call, as ``(index, result, timed_out)``; the
-        result is None for a job its process never started (an earlier one failed)."""
+    def poll(self) -> list[tuple[int, dict | None, str | None]]:
+        """The jobs that ended since the last call, as ``(index, result, stopped)``: why it
+        was stopped ("cpu", "stalled", "wall" or None); the result is None for a job its
+        process never started (an earlier one failed)."""
         ended = self._collect()
         if self.k == len(self.idx):
             self._close()
             return ended
         exited = self.proc.poll() is not None
-        timed_out = not exited and time.monotonic() >= self.deadline
+        stopped = None if exited else self.clock.check(self.jobs[self.idx[self.k]]["cpu_s"])
         flooded = self.log.stat().st_size >= MAX_OUTPUT_BYTES
-        if exited or timed_out or flooded:
+        if exited or stopped or flooded:
             stop(self.proc)
             ended += self._collect()  # a result written just before it ended
             if self.k < len(self.idx):
                 i = self.idx[self.k]
-                ended.append((i, self._failure(self.jobs[i], exited), timed_out and not flooded))
-                ended += [(j, None, False) for j in self.idx[self.k + 1 :]]
+                why = None if flooded else stopped
+                ended.append((i, self._failure(self.jobs[i], why), why))
+                ended += [(j, None, None) for j in self.idx[self.k + 1 :]]
             self._close()
         return ended
 
@@ -285,27 +308,44 @@ class _Worker:
         ended = []
         while self.k < len(self.idx) and Path(self.batch[self.k]["result_file"]).exists():
             i, job = self.idx[self.k], self.batch[self.k]
+            self.clock.look()
             result = _evaluated(job, _result(job, Path(job["result_file"])))
-            ended.append((i, result, False))
+            if "error" not in result:
+                result["cpu_seconds"] = self.clock.used if self.clock.measured else None
+            ended.append((i, result, None))
             self.k += 1
             if "error" in result:
-                ended += [(j, None, False) for j in self.idx[self.k :]]
+                ended += [(j, None, None) for j in self.idx[self.k :]]
                 self.k = len(self.idx)
             elif self.k < len(self.idx):
-                self.deadline = time.monotonic() + self.jobs[self.idx[self.k]]["limit_s"]
+                self.clock.restart()
         return ended
 
-    def _failure(self, job: dict, exited: bool) -> dict:
+    def _failure(self, job: dict, stopped: str | None) -> dict:
         where = f"{job['env_id']}, seed {job['seed']}"
         if self.log.stat().st_size >= MAX_OUTPUT_BYTES:
             return {
                 "error": f"{where}: printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB "
                 "and was stopped"
             }
-        if not exited:
+        used = self.clock.used
+        if stopped == "cpu":
             return {
-                "error": f"{where}: took longer than {job['limit_s']} s and was stopped "
-                "(an infinite loop, or a very slow update?)"
+                "error": f"{where}: used {used:.0f} CPU seconds, more than its limit of "
+                f"{job['cpu_s']}, and was stopped{reference_cpu(job)} (an infinite loop, or a "
+                "very slow update?)"
+            }
+        if stopped == "stalled":
+            return {
+                "error": f"{where}: did no computing for {STALL_S:.0f} s (it had used {used:.1f} "
+                "CPU seconds) and was stopped: is it waiting on something (a sleep, input, a "
+                "lock)?"
+            }
+        if stopped == "wall":
+            return {
+                "error": f"{where}: stopped after {limits.WALL_FACTOR * job['cpu_s']} s of "
+                f"wall-clock time, having used only {used:.0f} of its {job['cpu_s']} CPU "
+                "seconds: the machine was too busy to grade it; tell your instructor"
             }
         tail = log_tail(self.log)
         detail = f"; its last output: {tail}" if tail else ""
@@ -317,6 +357,15 @@ class _Worker:
     def _close(self) -> None:
         stop(self.proc)
         self.done = True
+
+
+def reference_cpu(job: dict) -> str:
+    """ "; the reference uses about N here" (CPU seconds), from grader/data/reference_cpu.json."""
+    try:
+        median = json.loads(REFERENCE_CPU.read_text())["labs"][job["lab"]][job["env_id"]]
+    except (OSError, ValueError, KeyError):
+        return ""
+    return f"; the reference uses about {median['median']:.0f} here"
 
 
 def _result(job: dict, result_file: Path) -> dict:
@@ -411,11 +460,15 @@ def judge(lab: str, env_id: str, runs: list[dict], band: dict):
     )
 
 
-def grade_curves(folder: Path, labs, envs=None, progress=None) -> dict[str, tuple[bool, str]]:
+def grade_curves(
+    folder: Path, labs, envs=None, progress=None, proven_hangs=()
+) -> dict[str, tuple[bool, str]]:
     """``{check name: (passed, message)}`` for the curve checks of ``labs`` on ``envs`` (None:
     each lab's own, ``lab_envs``; else those of them that grade the lab).
 
-    ``progress(job, result)``, if given, is called as each training run ends.
+    ``progress(job, result)``, if given, is called as each training run ends;
+    ``proven_hangs`` are the labs whose numbers checks found a function that hung (a
+    run of theirs that passes its CPU limit then skips the lab's other envs).
     """
     bands = load_bands(labs)
     verdicts, jobs = {}, []
@@ -433,7 +486,7 @@ def grade_curves(folder: Path, labs, envs=None, progress=None) -> dict[str, tupl
                 jobs += [dict(make_job(lab, path, env_id, seed), batch=batch) for seed in SEEDS]
     jobs = order_for_grading(jobs)
     by_check: dict[str, list[dict]] = {}
-    for job, result in zip(jobs, train_all(jobs, progress=progress)):
+    for job, result in zip(jobs, train_all(jobs, progress=progress, proven_hangs=proven_hangs)):
         by_check.setdefault(check_name(job["lab"], job["env_id"]), []).append(result)
     for name, runs in by_check.items():
         lab, _, env_id = name.split("/")
@@ -456,7 +509,7 @@ def order_for_grading(jobs: list[dict]) -> list[dict]:
     """Each lab's cheapest check first (a hang or crash shows at once), then the longest
     first; the seeds of a check stay together (the sorts are stable)."""
     cheapest = {
-        lab: min(lab_envs(lab), key=lambda env_id: ENVS[env_id]["limit_s"])
+        lab: min(lab_envs(lab), key=lambda env_id: ENVS[env_id]["cpu_s"])
         for lab in {j["lab"] for j in jobs}
     }
     first = [j for j in jobs if j["env_id"] == cheapest[j["lab"]]]
@@ -465,4 +518,4 @@ def order_for_grading(jobs: list[dict]) -> list[dict]:
 
 def longest_first(jobs: list[dict]) -> list[dict]:
     """The jobs, the slowest envs first: that packs the runs best onto the cores."""
-    return sorted(jobs, key=lambda j: -ENVS[j["env_id"]]["limit_s"])
+    return sorted(jobs, key=lambda j: -ENVS[j["env_id"]]["cpu_s"])

@@ -41,8 +41,9 @@ def gradable(check: Check) -> bool:
     return check.visibility == "visible" or not HANDOUT.is_file()
 
 
-def grade_numbers(folder: Path, labs) -> list[Graded]:
-    """The numbers checks of ``labs``, each lab's tasks in a worker of its own, side by side."""
+def grade_numbers(folder: Path, labs, hung: dict | None = None) -> list[Graded]:
+    """The numbers checks of ``labs``, each lab's tasks in a worker of its own, side by side;
+    ``hung``, if given, receives ``{lab: {function: why}}`` for the functions that hung."""
     expected = json.loads(EXPECTED.read_text())
     mistakes = json.loads(MISTAKES.read_text())
     graded, jobs = [], []
@@ -55,7 +56,7 @@ def grade_numbers(folder: Path, labs) -> list[Graded]:
             continue
         needed = {tid for c in checks for tid in c.tasks}
         jobs.append((lab, checks, [t for tid, t in TASKS[lab].items() if tid in needed], path))
-    outputs = run_many([(lab, str(path), tasks) for lab, _, tasks, path in jobs])
+    outputs = run_many([(lab, str(path), tasks) for lab, _, tasks, path in jobs], hung=hung)
     for (lab, checks, _, _), results in zip(jobs, outputs):
         for check in checks:
             try:
@@ -69,26 +70,36 @@ def grade_numbers(folder: Path, labs) -> list[Graded]:
 
 
 def name_the_mistake(check: Check, results: dict, mistakes: dict) -> str:
-    """Which known mistake the student's outputs on ``check`` match, if any, as a sentence.
+    """The known mistake the student's outputs on ``check`` are, if exactly one fits, as a
+    sentence; "" when none or several do.
 
     Each mutant of the self-test was run on the visible checks' tasks
-    (``data/mistakes.json``); the check is judged again with a mutant's outputs
-    in place of the reference's, and passing means the student's code behaves as
-    that mistake does.
+    (``data/mistakes.json``), and its ``checks`` are the visible checks its
+    outputs can be judged on. A mutant fits when the student's outputs pass
+    every one of those checks with the mutant's outputs in place of the
+    reference's, ``check`` among them: the code behaves as that mistake does
+    wherever the handout can see, not just on one coarse value (an iteration
+    count, β's branch) that other mistakes share.
     """
-    for mutant in mistakes.values():
-        if not all(tid in mutant["outputs"] for tid in check.tasks):
-            continue
-        try:
-            matches = check.judge(results, mutant["outputs"], check).passed
-        except Exception:  # noqa: BLE001 - a mutant's outputs may lack what this check reads
-            continue
-        if matches:
-            return (
-                " Your outputs here are exactly what code with this mistake gives: "
-                + mutant["mistake"]
-            )
-    return ""
+    by_name = {c.name: c for c in CHECKS}
+
+    def fits(mutant) -> bool:
+        if check.name not in mutant["checks"]:
+            return False
+        for name in mutant["checks"]:
+            try:
+                if not by_name[name].judge(results, mutant["outputs"], by_name[name]).passed:
+                    return False
+            except Exception:  # noqa: BLE001 - the student's outputs may lack what it reads
+                return False
+        return True
+
+    fitting = [mutant for mutant in mistakes.values() if fits(mutant)]
+    if len(fitting) != 1:
+        return ""
+    return (
+        " Your outputs here are exactly what code with this mistake gives: " + fitting[0]["mistake"]
+    )
 
 
 def grade(
@@ -106,11 +117,12 @@ def grade(
     folder = Path(folder).resolve()
     code_labs = [lab for lab in labs if lab in LABS]
     graded = []
+    hung: dict = {}  # lab -> its functions that hung in the numbers checks
     if only in (None, "numbers"):
         n = sum(c.lab in code_labs for c in CHECKS if gradable(c))
         if code_labs:
             say(f"{', '.join(code_labs)}: {n} numbers checks on frozen batches (seconds)")
-            graded += grade_numbers(folder, code_labs)
+            graded += grade_numbers(folder, code_labs, hung)
     if only in (None, "curves") and code_labs:
         checks = [(lab, e) for lab in code_labs for e in lab_envs(lab, envs)]
         say(
@@ -118,14 +130,14 @@ def grade(
             f"{', '.join(code_labs)} on {len({e for _, e in checks})} env(s), each line below "
             "as one ends (a few minutes)"
         )
-        verdicts = grade_curves(folder, code_labs, envs, progress)
+        verdicts = grade_curves(folder, code_labs, envs, progress, proven_hangs=set(hung))
         graded += [Graded(c, Result(*verdicts[c.name])) for c in CURVE_CHECKS if c.name in verdicts]
     if only in (None, "numbers"):
         for notebook in [NOTEBOOKS[lab] for lab in labs if lab in NOTEBOOKS]:
             if HANDOUT.is_file():
                 raise ValueError(
-                    f"{notebook.title} is graded by the autograder; its own check cells say "
-                    "right or wrong"
+                    f"{notebook.title} is graded by the autograder, which alone holds its "
+                    "answers; the notebook's own check cells check each answer's form"
                 )
             verdicts = grade_notebook(notebook, folder)
             graded += [Graded(c, Result(*verdicts[c.name])) for c in notebook.checks]
@@ -181,8 +193,13 @@ def table(graded: list[Graded]) -> str:
             f"{g.check.name:<{width}}  {g.score:>4g}/{g.check.points:<4g}  {public_message(g)}"
         )
     s = summary(graded)
+    names = {g.check.name for g in graded}
     for lab, info in s["labs"].items():
-        lines.append(f"{lab}: {info['score']:g} / {info['max_score']:g}")
+        missing = left_out(lab, names)
+        lines.append(
+            f"{lab}: {info['score']:g} / {info['max_score']:g}"
+            + (f" of the checks graded here; not graded here: {missing}" if missing else "")
+        )
     failed_hidden = sum(1 for g in graded if not g.result.passed and g.check.visibility == "hidden")
     verdict = (
         "every check passed"
@@ -192,6 +209,23 @@ def table(graded: list[Graded]) -> str:
     )
     lines.append(f"total: {s['score']:g} / {s['max_score']:g} ({verdict})")
     return "\n".join(lines)
+
+
+def left_out(lab: str, graded_names: set) -> str:
+    """What of ``lab``'s points this run did not grade, and why, as a phrase ("" if none):
+    the hidden checks in the student handout, and the parts that --only or --env left out."""
+    parts = []
+    numbers = [c for c in CHECKS if c.lab == lab and c.name not in graded_names]
+    hidden = sum(c.points for c in numbers if not gradable(c))
+    if hidden:
+        parts.append(f"{hidden:g} points of hidden checks, which run in the autograder")
+    skipped = sum(c.points for c in numbers if gradable(c))
+    if skipped:
+        parts.append(f"{skipped:g} points of numbers checks (not run: --only curves)")
+    curves = sum(c.points for c in CURVE_CHECKS if c.lab == lab and c.name not in graded_names)
+    if curves:
+        parts.append(f"{curves:g} points of learning curves (not run: --only numbers, or --env)")
+    return "; ".join(parts)
 
 
 def write_reports(graded: list[Graded], out: str) -> None:

@@ -41,7 +41,7 @@ def train() -> bool:
                 curves.make_job(lab, SOLUTIONS / f"{lab}.py", "CartPole-v1", seed,
                                 output_dir=str(run_dir(lab, seed))),
                 settings=SETTINGS,
-                limit_s=900,
+                cpu_s=900,
             )
             for seed in SEEDS
         ]  # fmt: skip

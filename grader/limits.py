@@ -26,6 +26,7 @@ import math
 import os
 import resource
 import signal
+import time
 from pathlib import Path
 
 MB = 1 << 20
@@ -131,3 +132,91 @@ def child_setup(parent_pid: int, memory_mb: int | None):
 def die_with_parent(parent_pid: int) -> None:
     """For a process started by code we do not control (a notebook kernel): the same signal."""
     child_setup(parent_pid, None)()
+
+
+_TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+
+
+def session_cpu_seconds(sid: int) -> float | None:
+    """The CPU seconds (user and system) used so far by every process of session ``sid``,
+    including the children they have reaped; None where /proc cannot say (not Linux).
+
+    A training run's limit is counted in this, not in wall-clock time, so that a machine
+    loaded by other work slows the run without failing it.
+    """
+    proc = Path("/proc")
+    if not (proc / "self" / "stat").exists():
+        return None
+    ticks = 0
+    for entry in proc.iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+        except OSError:  # it ended while we looked
+            continue
+        # Fields after the command name, which is in parentheses and may hold spaces:
+        # state ppid pgrp session ... utime(14) stime cutime cstime (1-based, as in proc(5)).
+        fields = stat[stat.rfind(")") + 2 :].split()
+        if int(fields[3]) == sid:
+            ticks += sum(int(f) for f in fields[11:15])
+    return ticks / _TICKS
+
+
+# A process that is computing gets CPU time even on a loaded machine (ten CPU hogs on two
+# cores leave it a sixth of a core); one whose CPU time stops growing is waiting (a sleep, a
+# blocking read, a lock). Wall-clock time only backs the CPU limit up, for such waits.
+STALL_CPU_S = 0.5  # CPU seconds that count as progress
+WALL_FACTOR = 10  # no process is let go on past this many times its CPU limit in wall time
+LOOK_S = 0.25  # how often the clock reads /proc
+
+
+class CpuClock:
+    """The CPU time a process's session (its ``pid``, a session leader) has used since the
+    last :meth:`restart`, and whether it must be stopped.
+
+    :meth:`check` says "cpu" once more than ``limit`` CPU seconds were used, "stalled"
+    once ``stall_s`` seconds of wall time passed with less than STALL_CPU_S of progress,
+    and "wall" past WALL_FACTOR times the limit in wall time. Where /proc cannot say, the
+    limit is wall-clock time.
+    """
+
+    def __init__(self, pid: int, stall_s: float):
+        self.pid, self.stall_s = pid, stall_s
+        self.total = 0.0  # the session's CPU seconds at the last look
+        self.restart()
+
+    def restart(self) -> None:
+        self.look()
+        now = time.monotonic()
+        self.start_cpu, self.start_wall = self.total, now
+        self.progress_cpu, self.progress_wall = self.total, now
+        self.next_look = now + LOOK_S
+
+    def look(self) -> None:
+        cpu = session_cpu_seconds(self.pid)
+        self.measured = cpu is not None
+        self.total = max(self.total, cpu or 0.0)
+
+    @property
+    def used(self) -> float:
+        """CPU seconds since the last restart (wall seconds where /proc cannot say)."""
+        if not self.measured:
+            return time.monotonic() - self.start_wall
+        return self.total - self.start_cpu
+
+    def check(self, limit: float) -> str | None:
+        now = time.monotonic()
+        if now < self.next_look:
+            return None
+        self.next_look = now + LOOK_S
+        self.look()
+        if self.used > limit:
+            return "cpu"
+        if self.total - self.progress_cpu >= STALL_CPU_S:
+            self.progress_cpu, self.progress_wall = self.total, now
+        if self.measured and now - self.progress_wall > self.stall_s:
+            return "stalled"
+        if now - self.start_wall > WALL_FACTOR * limit:
+            return "wall"
+        return None

@@ -57,25 +57,38 @@ def reference_outputs() -> dict:
             raise RuntimeError(f"the reference {lab} failed: {errors}")
         expected[lab] = {tid: r["outputs"] for tid, r in results.items()}
     with tempfile.TemporaryDirectory() as tmp:
-        for name, results in _run_edits(READINGS, Path(tmp), "update").items():
+        for name, results in _run_edits(READINGS, Path(tmp), "readings").items():
             lab, _, _, keys = READINGS[name]
             for tid, r in results.items():
                 if "error" in r:
                     raise RuntimeError(f"the reading {name} failed on {tid}: {r['error']}")
                 want = expected[lab][tid]
                 for key in keys:
-                    got = r["outputs"]["logged"][key]
-                    also = want.setdefault("logged_also", {}).setdefault(key, [])
-                    if got != want["logged"][key] and got not in also:
+                    # "pi_info:ent" is a pi_info value of the loss_pi tasks; any other key
+                    # a logged value of the update tasks.
+                    where, key = (
+                        ("info", key[8:]) if key.startswith("pi_info:") else ("logged", key)
+                    )
+                    if where not in r["outputs"]:
+                        continue
+                    got = r["outputs"][where][key]
+                    also = want.setdefault(f"{where}_also", {}).setdefault(key, [])
+                    if got != want[where][key] and got not in also:
                         also.append(got)
     return expected
 
 
-def mistake_outputs() -> dict:
-    """``{lab: {mutant: {"mistake": what it is, "outputs": {task id: outputs}}}}``: each
-    mutant's outputs on its lab's visible checks, as much of them as those checks read."""
+def mutant_runs() -> dict[str, dict]:
+    """``{mutant: {task id: result}}``: every mutant on its lab's visible checks' tasks."""
     with tempfile.TemporaryDirectory() as tmp:
-        ran = _run_edits(MUTANTS, Path(tmp), "visible")
+        return _run_edits(MUTANTS, Path(tmp), "visible")
+
+
+def mistake_outputs(ran: dict | None = None) -> dict:
+    """``{lab: {mutant: {"mistake": what it is, "checks": [...], "outputs": {...}}}}``: each
+    mutant's outputs on its lab's visible checks (``ran``, from :func:`mutant_runs`), as
+    much of them as the visible checks it can be judged on (``checks``) read."""
+    ran = mutant_runs() if ran is None else ran
     out: dict = {}
     for name, results in ran.items():
         lab, what, _ = MUTANTS[name]
@@ -86,19 +99,63 @@ def mistake_outputs() -> dict:
             for c in CHECKS
             if c.lab == lab and c.visibility == V and all(t in outputs for t in c.tasks)
         ]
+        as_student = {tid: {"outputs": o} for tid, o in outputs.items()}
+        judged = [c for c in readable if _passes(c, as_student, outputs)]
         out.setdefault(lab, {})[name] = {
             "mistake": what.removeprefix("Mutant: "),
-            "outputs": what_checks_read(readable, outputs, must_pass=False),
+            "checks": [c.name for c in judged],
+            "outputs": what_checks_read(judged, outputs),
         }
     return out
 
 
+def fingerprints(ran: dict, mistakes: dict, expected: dict) -> dict[str, int]:
+    """How the feedback names the mistake behind each visible check that a mutant fails: as
+    its own (``own``), as none (``unnamed``) or as another mutant's (``other``, which must
+    be 0)."""
+    from grader.grade import name_the_mistake
+
+    counts = {"own": 0, "unnamed": 0, "other": 0}
+    for name, results in ran.items():
+        lab, what, _ = MUTANTS[name]
+        for check in CHECKS:
+            if check.lab != lab or check.visibility != V:
+                continue
+            if _passes(check, results, expected[lab]):
+                continue
+            said = name_the_mistake(check, results, mistakes[lab])
+            own = what.removeprefix("Mutant: ")
+            counts["own" if said.endswith(own) else "other" if said else "unnamed"] += 1
+    return counts
+
+
+def fingerprint_line(counts: dict[str, int]) -> str:
+    total = sum(counts.values())
+    return (
+        f"Of the {total} visible checks that the self-test's mutants fail, the feedback names "
+        f"the mutant's own mistake in {counts['own']}, names none in {counts['unnamed']}, and "
+        f"names another mutant's in {counts['other']}."
+    )
+
+
+def _passes(check, results: dict, expected: dict) -> bool:
+    """Whether ``check`` passes ``results`` against ``expected`` (False where it cannot read)."""
+    try:
+        return check.judge(results, expected, check).passed
+    except (KeyError, TypeError, IndexError):
+        return False
+
+
 def _run_edits(named: dict, tmp: Path, which: str) -> dict[str, dict]:
-    """Run each of ``named`` (mutants or readings) on its lab's update tasks or visible tasks."""
+    """Run each of ``named`` (mutants or readings) on its lab's visible tasks, or (readings) on
+    the tasks whose values it reads: the update tasks, and the loss_pi tasks for pi_info."""
     jobs = {}
-    for name, (lab, *_) in named.items():
-        if which == "update":
-            tids = [tid for tid, t in TASKS[lab].items() if t["kind"] == "update"]
+    for name, (lab, *rest) in named.items():
+        if which == "readings":
+            kinds = {"update"} | (
+                {"loss_pi"} if any(k.startswith("pi_info:") for k in rest[-1]) else set()
+            )
+            tids = [tid for tid, t in TASKS[lab].items() if t["kind"] in kinds]
         else:
             tids = sorted(
                 {t for c in CHECKS if c.lab == lab and c.visibility == V for t in c.tasks}
@@ -110,16 +167,27 @@ def _run_edits(named: dict, tmp: Path, which: str) -> dict[str, dict]:
 
 BEGIN = "<!-- checks: generated by python -m grader.make_expected -->"
 END = "<!-- end of checks -->"
+FINGERPRINTS = (
+    "<!-- fingerprints: generated by python -m grader.make_expected -->",
+    "<!-- end of fingerprints -->",
+)
 
 
-def write_readme_table() -> None:
-    readme = ROOT / "grader" / "README.md"
-    text = readme.read_text()
-    head, rest = text.split(BEGIN)
-    _, tail = rest.split(END)
+def replace_between(text: str, begin: str, end: str, body: str) -> str:
+    head, rest = text.split(begin)
+    _, tail = rest.split(end, 1)
+    return f"{head}{begin}\n{body}\n{end}{tail}"
+
+
+def write_readme(fingerprint_counts: dict[str, int]) -> None:
+    """grader/README.md's table of checks, and its count of the feedback's namings."""
     from grader.grade import ALL_CHECKS
 
-    readme.write_text(f"{head}{BEGIN}\n{checks_table(ALL_CHECKS)}\n{END}{tail}")
+    readme = ROOT / "grader" / "README.md"
+    text = replace_between(readme.read_text(), BEGIN, END, checks_table(ALL_CHECKS))
+    begin, end = FINGERPRINTS  # inside a list item: indented as its text
+    text = replace_between(text, begin, f"  {end}", f"  {fingerprint_line(fingerprint_counts)}")
+    readme.write_text(text)
 
 
 def notebook_answers(graded: notebook.GradedNotebook) -> dict:
@@ -140,11 +208,16 @@ def main() -> int:
     torch.save(build_cases(), DATA / "cases.pt")
     expected = reference_outputs()
     (DATA / "expected.json").write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
-    MISTAKES.write_text(json.dumps(mistake_outputs(), sort_keys=True) + "\n")
+    ran = mutant_runs()
+    mistakes = mistake_outputs(ran)
+    MISTAKES.write_text(json.dumps(mistakes, sort_keys=True) + "\n")
     for graded in notebook.NOTEBOOKS.values():
         answers = notebook_answers(graded)
         graded.expected.write_text(json.dumps({"answers": answers}, indent=1) + "\n")
-    write_readme_table()
+    counts = fingerprints(ran, mistakes, expected)
+    if counts["other"]:
+        raise RuntimeError(f"the feedback names another mutant's mistake: {counts}")
+    write_readme(counts)
     written = [DATA / "cases.pt", DATA / "expected.json", MISTAKES]
     written += [graded.expected for graded in notebook.NOTEBOOKS.values()]
     print(f"wrote {', '.join(map(str, written))} and the table in grader/README.md")

@@ -9,9 +9,17 @@ each of its BAND_SEEDS and writes, under results/:
     runs/<env>/<lab>/seed<k>/evaluation.json what the grader measured playing its snapshots
     lesson_10_results_<env>.png             every lab, mean ± std over the seeds
     bands.json                              what the curve checks compare against
+    machine.json                            the CPU and versions the runs were made on
     README.md                               what was run, with which settings, how long it took
 
 With --lab or --env only those are rerun; the others are kept as they are.
+
+    python -m grader.make_results --verify
+
+retrains seed 0 of every lab up to its first snapshot and, if each run is the committed one
+to the digit, adds this machine to machine.json's ``reproduced_on``. Bit-for-bit
+reproduction is promised on those machines only: another CPU's kernels round differently,
+and a learning curve amplifies the difference (tests/test_curves.py skips there).
 """
 
 from __future__ import annotations
@@ -34,6 +42,9 @@ from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, Z, evaluation, lab_envs, set
 
 RESULTS = BANDS.parent
 SOLUTIONS = curves.ROOT / "solutions"
+MACHINE = RESULTS / "machine.json"
+# What has to match for a run to reproduce bit for bit (grader.portability.machine()).
+SAME_MACHINE = ("cpu", "arch", "torch", "torch_cpu_capability")
 
 
 def run_dir(env_id: str, lab: str, seed: int) -> Path:
@@ -70,12 +81,94 @@ def main(argv=None) -> int:
         action="store_true",
         help="rebuild bands.json, the PNGs and README.md from the runs there",
     )
+    parser.add_argument(
+        "--verify",
+        action="store_true",
+        help="retrain seed 0 of each lab; if all reproduce, record this machine as one they do on",
+    )
     args = parser.parse_args(argv)
     labs, envs = args.lab or list(LABS), args.env or list(ENVS)
+    if args.verify:
+        return verify()
     wall = None if args.no_train else train(labs, envs)
     if wall is False:
         return 1
+    if wall is not None:
+        record_machine(made=True)
     summarise(labs, envs, wall)
+    return 0
+
+
+def this_machine() -> dict:
+    from .portability import machine
+
+    return machine()
+
+
+def same_machine(a: dict, b: dict) -> bool:
+    return all(a.get(k) == b.get(k) for k in SAME_MACHINE)
+
+
+def reproduced_here() -> tuple[bool, str]:
+    """Whether this machine is one the committed runs reproduce on, and a sentence saying
+    which machines those are."""
+    here = this_machine()
+    known = json.loads(MACHINE.read_text())["reproduced_on"] if MACHINE.is_file() else []
+    names = "; ".join(
+        f"{m['cpu']} ({m['torch_cpu_capability']}, torch {m['torch']})" for m in known
+    )
+    return any(same_machine(here, m) for m in known), (
+        f"results/ reproduces bit for bit on {names or 'no recorded machine'}; this is "
+        f"{here['cpu']} ({here['torch_cpu_capability']}, torch {here['torch']})"
+    )
+
+
+def record_machine(made: bool) -> None:
+    """Add this machine to machine.json's ``reproduced_on`` (``made``: the runs were made
+    here, and no other machine is known to reproduce them any more)."""
+    here = this_machine()
+    record = json.loads(MACHINE.read_text()) if MACHINE.is_file() and not made else {}
+    known = [m for m in record.get("reproduced_on", []) if not same_machine(m, here)]
+    record["reproduced_on"] = [*known, here]
+    MACHINE.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
+
+
+def reproduces(lab: str, folder: Path) -> str:
+    """Retrain the reference ``lab``'s seed 0 on its first env up to its first snapshot (the
+    whole run with --anneal_lr, whose learning rate depends on the run's length) into
+    ``folder``; "" if it is the committed run to the digit, else what differs."""
+    from spinup_lite.algos import get_lab
+
+    env_id = lab_envs(lab)[0]
+    job = dict(curves.make_job(lab, SOLUTIONS / f"{lab}.py", env_id, 0), output_dir=str(folder))
+    first = job["evaluation"]["epochs"][0]
+    if not get_lab(lab).resolve({})["anneal_lr"]:
+        job["settings"] = {**job["settings"], "epochs": first + 1}
+    job["evaluation"] = {**job["evaluation"], "epochs": [first]}
+    (result,) = curves.train_all([job])
+    if "error" in result:
+        return result["error"]
+    committed = read_progress(run_dir(env_id, lab, 0) / "progress.txt")["AverageEpRet"]
+    ran = result["returns"]
+    # progress.txt keeps 6 significant digits.
+    if len(ran) <= first or not np.allclose(ran, committed[: len(ran)], rtol=1e-5, atol=0):
+        return f"{lab} on {env_id}: AverageEpRet {ran} against the committed {list(committed)}"
+    evaluated = json.loads((run_dir(env_id, lab, 0) / "evaluation.json").read_text())
+    if not np.allclose(result["evaluated"][0], evaluated["evaluated"][0]):
+        return f"{lab} on {env_id}: the first snapshot plays differently"
+    return ""
+
+
+def verify() -> int:
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        failed = [d for d in (reproduces(lab, Path(tmp) / lab) for lab in LABS) if d]
+    if failed:
+        print("the committed runs do not reproduce here:\n" + "\n".join(failed), file=sys.stderr)
+        return 1
+    record_machine(made=False)
+    print(f"every lab's seed 0 reproduces here: added to {MACHINE}")
     return 0
 
 
@@ -250,6 +343,10 @@ Everything here comes from one command (on 2 cores; it runs two trainings at a t
   lab, mean ± std over the seeds. The legend names the settings in which the
   labs' runs differ (VPG's larger pi_lr, say).
 - `runs/<env>/<lab>/seed<k>/progress.txt` and `config.json`: each reference run.
+- `machine.json`: the CPUs and versions on which these runs reproduce bit for bit
+  (`python -m grader.make_results --verify` adds one). Elsewhere the same seed gives
+  a curve from the same distribution, not the same digits: another CPU's kernels
+  round differently, and training amplifies it.
 - `bands.json`: what the grader's learning-curve checks compare with. The
   *learning score* of a run is the mean return the grader measures by playing
   the policy the run saved after a few epochs (`evaluation.json` beside each

@@ -36,7 +36,11 @@ from . import limits
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTUP_S = 120.0  # importing torch at half a CPU; it ends when the worker says it is ready
-TASK_S = 10.0  # one task: the reference takes well under a second on any of them
+# One task's limit, in CPU seconds (a loaded machine slows a task without failing it): the
+# reference takes well under one on any of them. A task whose CPU time stops growing for
+# STALL_S seconds of wall time is waiting (a sleep, input) and is stopped too.
+TASK_S = 10.0
+STALL_S = 30.0
 MAX_OUTPUT_BYTES = 20_000_000
 MPI_ENV_PREFIXES = ("PMI_", "PMIX_", "OMPI_", "MPI_LOCAL", "HYDRA_", "HYDI_")
 
@@ -141,9 +145,12 @@ def run_tasks(lab: str, path: str, tasks: list[dict], timeout_s: float = TASK_S)
     return run_many([(lab, path, tasks)], timeout_s)[0]
 
 
-def run_many(jobs: list[tuple[str, str, list[dict]]], timeout_s: float = TASK_S) -> list[dict]:
+def run_many(
+    jobs: list[tuple[str, str, list[dict]]], timeout_s: float = TASK_S, hung: dict | None = None
+) -> list[dict]:
     """:func:`run_tasks` for several ``(lab, path, tasks)``, as many side by side as the pool
     allows (one on one CPU, so that memory stays one worker's), one worker each at a time.
+    ``hung``, if given, receives ``{lab: {function: why}}`` for the functions that hung.
 
     The workers are polled from this (the main) thread, as the parent-death
     signal needs.
@@ -164,6 +171,8 @@ def run_many(jobs: list[tuple[str, str, list[dict]]], timeout_s: float = TASK_S)
         finally:  # Ctrl-C, or any error here: no worker outlives this call
             for run in runs:
                 run.stop()
+    if hung is not None:
+        hung.update({run.lab: run.hung for run in runs if run.hung})
     return [run.results for run in runs]
 
 
@@ -221,7 +230,9 @@ class _LabRun:
         self.ready = self.imported = False
         self.current: str | None = None  # the task the worker is on
         self.stack: list[str] = []  # the lab functions it is inside, innermost last
-        self.deadline = time.monotonic() + STARTUP_S
+        self.deadline = time.monotonic() + STARTUP_S  # until it is ready: not the student's
+        self.clock = limits.CpuClock(self.proc.pid, STALL_S)  # the student's time, from then
+        self.stopped: str | None = None  # why the clock stopped it: "cpu", "stalled", "wall"
 
     def stop(self) -> None:
         if self.proc is not None:
@@ -234,7 +245,7 @@ class _LabRun:
             return
         if self.proc.poll() is not None:
             self._records_then_fail(self._exit_reason())
-        elif time.monotonic() > self.deadline:
+        elif self._over_time():
             self._fail(self._hang_reason())
         elif os.path.getsize(self.log_file) > MAX_OUTPUT_BYTES:
             self._fail(f"printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB and was stopped")
@@ -262,10 +273,10 @@ class _LabRun:
             return False
         if record.get("ready"):
             self.ready = True
-            self.deadline = time.monotonic() + self.timeout_s  # for the student's import
+            self.clock.restart()  # for the student's import
         elif record.get("imported"):
             self.imported = True
-            self.deadline = time.monotonic() + self.timeout_s  # for the first task
+            self.clock.restart()  # for the first task
         elif "import_error" in record:
             for task in self.remaining:
                 self.results[task["id"]] = {
@@ -282,24 +293,38 @@ class _LabRun:
         elif record.get("id") in {t["id"] for t in self.remaining}:
             self.results[record["id"]] = {k: v for k, v in record.items() if k != "id"}
             self.remaining = [t for t in self.remaining if t["id"] != record["id"]]
-            self.deadline = time.monotonic() + self.timeout_s
+            self.clock.restart()
             self.current = None
             if not self.remaining:
                 return self._finish()
         return False
 
+    def _over_time(self) -> bool:
+        if not self.ready:
+            return time.monotonic() > self.deadline
+        self.stopped = self.clock.check(self.timeout_s)
+        return self.stopped is not None
+
     def _hang_reason(self) -> str:
         if not self.ready:
             return f"the grader's worker did not start within {STARTUP_S:g} s"
+        took = {
+            "cpu": f"took longer than {self.timeout_s:g} s of CPU time",
+            "stalled": f"did no computing for {STALL_S:g} s (a sleep, or waiting for input?)",
+            "wall": f"was not done after {limits.WALL_FACTOR * self.timeout_s:g} s: the machine "
+            "was too busy (tell your instructor)",
+        }[self.stopped]
         if not self.imported:
-            return f"your file took longer than {self.timeout_s:g} s to import and was stopped"
+            return f"your file {took} to import and was stopped"
         where = self.stack[-1] if self.stack else "your code"
-        if self.stack:
+        if self.stack and self.stopped != "wall":  # the machine's fault is not a hang
             self.hung[where] = (
-                f"not run: {where} took longer than {self.timeout_s:g} s on task "
-                f"{self.current} and was stopped, so it is not called again"
+                f"not run: {where} {took} on task {self.current} and was stopped, so it is "
+                "not called again"
             )
-        return f"{where} took longer than {self.timeout_s:g} s (an infinite loop?) and was stopped"
+        if self.stopped == "cpu":
+            return f"{where} {took} (an infinite loop?) and was stopped"
+        return f"{where} {took} and was stopped"
 
     def _records_then_fail(self, reason: str) -> None:
         # The worker may have written its last records just before it ended.

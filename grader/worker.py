@@ -26,7 +26,7 @@ import traceback
 
 import torch
 
-from grader.cases import build_ac
+from grader.cases import DTYPE, build_ac, in_dtype
 from grader.limits import MEMORY_ENV
 from spinup_lite.algos import get_lab
 from spinup_lite.algos.lab import UpdateContext, old_policy
@@ -138,7 +138,10 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
     if task["kind"] == "cg":
         return run_cg(module, case, task["iters"])
     ac = build_ac(case)
-    data = {k: v.clone() for k, v in case["data"].items()}
+    batch = dict(case["data"])
+    if "adv_scale" in task:  # the same batch with larger advantages (see grader/labs/trpo.py)
+        batch["adv"] = batch["adv"] * task["adv_scale"]
+    data = {k: v.clone() for k, v in batch.items()}
     # The policy that collected the batch: the case's own old network where it has one
     # (so that it differs from ac), else ac itself, as in the training loop.
     pi_old = old_policy(build_ac(case, "old_state_dict") if "old_state_dict" in case else ac, data)
@@ -178,7 +181,7 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
         outputs["logged"] = {k: [float(x) for x in v] for k, v in logger.epoch_dict.items()}
         if ctx.state:
             outputs["state"] = {k: float(v) for k, v in ctx.state.items()}
-    outputs["data_unchanged"] = all(torch.equal(data[k], case["data"][k]) for k in data)
+    outputs["data_unchanged"] = all(torch.equal(data[k], batch[k]) for k in data)
     return outputs
 
 
@@ -238,12 +241,18 @@ def watch(module, functions, hung: dict, emit) -> None:
 
 def main(argv) -> int:
     lab, path, tasks_file, results_file = argv
-    torch.set_num_threads(1)
+    # One thread, as the training loop uses; grader/portability.py measures 2 as well.
+    torch.set_num_threads(int(os.environ.get("SPINUP_GRADER_THREADS", "1")))
     with open(tasks_file) as f:
         job = json.load(f)
     cases = torch.load(
         os.path.join(os.path.dirname(__file__), "data", "cases.pt"), weights_only=True
     )
+    # In float64, no kernel's rounding (AVX-512 or AVX2 gemm, another summation order)
+    # moves an output anywhere near a tolerance or a discrete outcome across its threshold.
+    # Tensors the student creates without a dtype are float64 too.
+    torch.set_default_dtype(DTYPE)
+    cases = in_dtype(cases, DTYPE)
     out = open(results_file, "a")  # noqa: SIM115 - one line per record, flushed as we go
 
     def emit(line):

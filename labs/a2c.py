@@ -36,6 +36,9 @@ falling over is worth V(s) more than it is.
     loss_v  = mean((V(s_t) − R_t)²)
     loss    = loss_pi + vf_coef · loss_v
 
+where H[π(·|s_t)] is the entropy of the whole action, ``ac.pi.entropy(pi)`` (a Box
+action's dimensions summed, as Stable-Baselines3 and CleanRL take it).
+
 **One step on both networks**: one RMSprop optimiser holds the parameters of
 the actor and the critic (``optimizer``), so the two losses are summed, with
 vf_coef weighing the critic's, and the global gradient norm over both networks
@@ -48,9 +51,11 @@ What is logged at each update (the epoch's row averages them over its updates):
     DeltaLossPi  loss_pi recomputed after the step, minus LossPi
     DeltaLossV   loss_v recomputed after the step, minus LossV
     KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), after the step
-    Entropy      mean entropy of the policy before the step
+    Entropy      mean entropy (``ac.pi.entropy(pi)``) of the policy before the step
 
-The rollout ``data`` is a dict of float32 tensors, [T, N] (T = n_steps steps of N envs):
+The rollout ``data`` is a dict of float tensors, [T, N] (T = n_steps steps of N envs),
+float32 in training and float64 in the grader (make new ones with ``zeros_like``
+or no dtype):
     data['obs']         [T, N, obs_dim]  observations (or [T, N] for a Discrete space)
     data['act']         [T, N] (Discrete actions) or [T, N, act_dim] (Box actions)
     data['rew']         [T, N]  rewards
@@ -68,7 +73,8 @@ The loss functions get one flat batch of B = T·N steps, made by update_rule:
 
 The actor-critic ``ac``:
     pi, logp = ac.pi(obs, act)   pi: a torch distribution; logp: [B]
-    pi.entropy()                 [B]
+    ac.pi.entropy(pi)            [B] the entropy of the whole action: for Box actions the
+                                 sum over its dimensions (pi.entropy() is [B, act_dim] there)
     ac.v(obs)                    [B] value estimates
 """
 
@@ -91,7 +97,8 @@ def loss_pi_fn(data, ac, ent_coef):
 
     Returns ``(loss_pi, pi_info)``: ``loss_pi`` a scalar tensor whose gradient
     reaches the actor's parameters; ``pi_info`` a dict of floats with ``kl``
-    (approximate KL to the policy that collected the data) and ``ent`` (mean entropy).
+    (approximate KL to the policy that collected the data)
+    and ``ent`` (the mean over the batch of ``ac.pi.entropy(pi)``).
     """
     obs, act, adv, logp_old = data["obs"], data["act"], data["adv"], data["logp"]
     # TODO: write loss_pi_fn here (the docstring says what it does).

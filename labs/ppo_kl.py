@@ -23,7 +23,9 @@ between π_k and the new policy:
     otherwise              β stays
 
 so β finds the size that keeps each update near d_targ (``target_kl``), and
-carries over from one epoch to the next. The paper starts at β = 1 with
+carries over from one epoch to the next. With d_targ = 0.01 the two edges are
+0.00667 and 0.015: from β = 1, d = 0.004 gives β = 0.5, d = 0.012 keeps β = 1,
+and d = 0.02 gives β = 2. The paper starts at β = 1 with
 d_targ = 0.01; in its Table 1 this scored a little below clipping with ε = 0.2.
 
 Why the exact KL? ``data['logp']`` gives one sampled action per state, and
@@ -44,11 +46,13 @@ reasonable, the grader accepts it too, and the reference logs the first:
                  accepted: recomputed after the loop
     KL           d: the mean exact KL[π_k ‖ π_θ] after the last policy step (the d that
                  sets the next β)
-    Entropy      mean entropy of the policy before any step; also accepted: after the
-                 last policy step
+    Entropy      mean entropy (``ac.pi.entropy(pi)``) of the policy before any step; also
+                 accepted: after the last policy step
     Beta         the β this update's penalty used (the one it returns is the next epoch's)
 
-The batch ``data`` is a dict of float32 tensors (N steps in this process):
+The batch ``data`` is a dict of float tensors (N steps in this process),
+float32 in training and float64 in the grader (make new ones with ``zeros_like``
+or no dtype):
     data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
     data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
     data['adv']   [N]  advantages, normalised to mean 0, std 1
@@ -61,7 +65,9 @@ update and outside the autograd graph: a ``Categorical`` with batch shape [N]
 
 The actor-critic ``ac``:
     pi, logp = ac.pi(obs, act)   pi: the same kind of distribution, for π_θ; logp: [N]
-    pi.entropy()                 [N] or [N, act_dim]
+    ac.pi.entropy(pi)            [N] the entropy of the whole action: for Box actions the
+                                 sum over its dimensions (pi.entropy() is [N, act_dim] there)
+                                 (for pi_info and the log, pi.entropy().mean() is accepted too)
     ac.v(obs)                    [N] value estimates
 """
 
@@ -76,7 +82,8 @@ def loss_pi_fn(data, ac, pi_old, beta):
 
     Returns ``(loss_pi, pi_info)``: ``loss_pi`` a scalar tensor whose gradient
     reaches the actor's parameters; ``pi_info`` a dict of floats with ``kl``
-    (the mean exact KL[π_k ‖ π_θ]) and ``ent`` (the mean entropy of π_θ).
+    (the mean exact KL[π_k ‖ π_θ])
+    and ``ent`` (the mean over the batch of ``ac.pi.entropy(pi)``, for π_θ).
 
     Hints: ``kl_divergence(pi_old, pi)`` is [N] for Discrete actions and
     [N, act_dim] for Box actions, whose dimensions are independent: their KLs

@@ -26,10 +26,11 @@ What is logged each epoch (there is no critic, so no V columns):
     LossPi       the policy loss before the step
     DeltaLossPi  the policy loss recomputed after the step, minus LossPi
     KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), after the step
-    Entropy      mean entropy of the policy before the step
+    Entropy      mean entropy (``ac.pi.entropy(pi)``) of the policy before the step
 
-The batch ``data`` is a dict of float32 tensors, B steps of whole episodes, each
-episode's steps in order:
+The batch ``data`` is a dict of float tensors, B steps of whole episodes, each
+episode's steps in order, float32 in training and float64 in the grader (make new
+ones with ``zeros_like`` or no dtype):
     data['obs']          [B, obs_dim]  observations (or [B] for a Discrete observation space)
     data['act']          [B] (Discrete actions) or [B, act_dim] (Box actions)
     data['rew']          [B]  rewards
@@ -38,7 +39,9 @@ episode's steps in order:
 
 The actor ``ac.pi``:
     pi, logp = ac.pi(obs, act)   pi: a torch distribution; logp: [B]
-    pi.entropy()                 [B]
+    ac.pi.entropy(pi)            [B] the entropy of the whole action: for Box actions the
+                                 sum over its dimensions (pi.entropy() is [B, act_dim] there)
+                                 (for pi_info and the log, pi.entropy().mean() is accepted too)
 """
 
 import torch
@@ -60,7 +63,7 @@ def loss_pi_fn(data, ac):
     ``data['ret']`` holds G_t. Returns ``(loss_pi, pi_info)``: ``loss_pi`` a scalar
     tensor whose gradient reaches the actor's parameters; ``pi_info`` a dict of
     floats with ``kl`` (approximate KL to the policy that collected the data) and
-    ``ent`` (mean entropy).
+    ``ent`` (the mean over the batch of ``ac.pi.entropy(pi)``).
     """
     obs, act, ret, logp_old = data["obs"], data["act"], data["ret"], data["logp"]
     # TODO: write loss_pi_fn here (the docstring says what it does).

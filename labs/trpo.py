@@ -44,11 +44,22 @@ the trust region in the model:
 
     s = √( 2δ / (xᵀ F x) ) · x
 
+Here, as in Spinning Up, xᵀFx is taken with the same damped product that
+conjugate gradient used, xᵀ(F + damping·I)x: one more call of
+``fisher_vector_product(..., x, damping)``. The damping makes the step a
+little shorter than the undamped model's.
+
 Why a line search still. The model is only a model: the full step can break
 the real constraint or fail to improve the real L. So try the steps
 s, c·s, c²·s, ... (c = ``backtrack_coef``, 0.8) for at most
 ``backtrack_iters`` tries, keep the first with KL̄ ≤ δ *and* L improved, and
 if none passes, keep θ_k.
+
+A worked case, with δ = 0.01 and c = 0.8. Say the full step's real KL̄ is
+0.020 (the model promised δ) and L improves on every try. While the KL is
+close to quadratic it shrinks by c² = 0.64 a try: 0.020 at j = 0 and 0.0128 at
+j = 1 both fail, 0.0082 at j = 2 passes, so θ = θ_k + 0.64 s and
+BacktrackIters = 2. Had L got worse at j = 2, the search would go on to j = 3.
 
 What is logged each epoch (the columns of the table). "Before" means before
 the policy step; where a second reading is just as reasonable, the grader
@@ -59,12 +70,14 @@ accepts it too, and the reference logs the first:
     DeltaLossV      the value loss at the last value step (before it) minus LossV;
                     also accepted: recomputed after the loop
     KL              KL̄ after the update: of the accepted step, 0 when none was
-    Entropy         mean entropy of π_k (before the step)
+    Entropy         mean entropy (``ac.pi.entropy(pi)``) of π_k (before the step)
     BacktrackIters  j, the number of times the step was shrunk before one was
                     accepted (0: the full step was); ``backtrack_iters`` when none
                     was; also accepted: ``backtrack_iters`` − 1 then, as Spinning Up logs it
 
-The batch ``data`` is a dict of float32 tensors (N steps in this process):
+The batch ``data`` is a dict of float tensors (N steps in this process),
+float32 in training and float64 in the grader (make new ones with ``zeros_like``
+or no dtype):
     data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
     data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
     data['adv']   [N]  advantages, normalised to mean 0, std 1
@@ -78,7 +91,9 @@ autograd graph: a ``Categorical`` with batch shape [N] (Discrete actions) or a
 The actor-critic ``ac``:
     pi, logp = ac.pi(obs, act)   pi: the same kind of distribution, for π_θ; logp: [N]
     pi, _ = ac.pi(obs)           just the distribution
-    pi.entropy()                 [N] or [N, act_dim]
+    ac.pi.entropy(pi)            [N] the entropy of the whole action: for Box actions the
+                                 sum over its dimensions (pi.entropy() is [N, act_dim] there)
+                                 (for pi_info and the log, pi.entropy().mean() is accepted too)
     ac.v(obs)                    [N] value estimates
     ac.pi.parameters()           θ, the P numbers the natural gradient moves
 
@@ -102,7 +117,8 @@ def loss_pi_fn(data, ac):
 
     Returns ``(loss_pi, pi_info)``: ``loss_pi`` a scalar tensor whose gradient
     reaches the actor's parameters; ``pi_info`` a dict of floats with ``kl``
-    (the sample estimate mean(logp_old − logp)) and ``ent`` (the mean entropy of π_θ).
+    (the sample estimate mean(logp_old − logp))
+    and ``ent`` (the mean over the batch of ``ac.pi.entropy(pi)``, for π_θ).
     """
     obs, act, adv, logp_old = data["obs"], data["act"], data["adv"], data["logp"]
     # TODO: write loss_pi_fn here (the docstring says what it does).
@@ -136,10 +152,21 @@ def conjugate_gradient(Avp, b, iters):
     """x ≈ A⁻¹ b after exactly ``iters`` iterations of conjugate gradient, from x = 0.
 
     ``Avp(v)`` returns the product A v for a [P] vector ``v``; ``b`` is [P], and
-    A is symmetric positive definite. Each iteration: step along the search
-    direction p by α = (rᵀr) / (pᵀAp), update the residual r = b − Ax, and
-    make the next direction conjugate to the last (β = r_newᵀr_new / rᵀr).
-    In exact arithmetic it solves a P×P system in P iterations.
+    A is symmetric positive definite. Start from x = 0, r = b (the residual
+    b − Ax) and p = b (the search direction). Each iteration:
+
+        α = rᵀr / pᵀAp        x ← x + α p        r ← r − α Ap
+        β = r_newᵀr_new / rᵀr                   p ← r_new + β p
+
+    In exact arithmetic it solves a P×P system in P iterations. The reference,
+    like Spinning Up, adds ε = 1e-8 to the two denominators, against a division
+    by 0 once r is 0; without it is accepted too, and so is stopping early once
+    rᵀr is below 1e-10: on the graded systems neither moves x by as much as the
+    tolerance.
+
+    A worked case: A = [[2, 0], [0, 1]], b = [1, 1]. Iteration 1: α = 2/3,
+    x = [2/3, 2/3], r = [−1/3, 1/3], β = 1/9, p = [−2/9, 4/9]. Iteration 2:
+    α = 3/4, x = [1/2, 1], the exact solution.
     """
     # TODO: write conjugate_gradient here (the docstring says what it does).
     raise NotImplementedError("conjugate_gradient in labs/trpo.py is not written yet")
@@ -171,7 +198,8 @@ def update_rule(
     2. g = ∇L at θ_k, a [P] vector (mind the sign: the loss is −L), ``mpi_avg``-ed.
     3. x ≈ F⁻¹g: ``cg_iters`` iterations of conjugate_gradient on
        v ↦ mpi_avg(fisher_vector_product(data, ac, pi_old, v, damping)).
-    4. The full step s = √(2δ / xᵀFx) · x (Fx from one more product).
+    4. The full step s = √(2δ / xᵀFx) · x, with Fx from one more damped product
+       (the same ``fvp`` as CG's: (F + damping·I) x).
     5. The line search, for j = 0, 1, ..., ``backtrack_iters`` − 1: set θ = θ_k + cʲ s
        and, without autograd, measure KL̄ and −L (each ``mpi_avg``-ed); stop at the
        first j with KL̄ ≤ δ and −L ≤ LossPi. If none passes, set θ back to θ_k.

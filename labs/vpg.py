@@ -28,14 +28,16 @@ conventions below, and the reference uses the first:
                  loop, before its step) minus LossV; also accepted: recomputed after the loop
     KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), recomputed after
                  the step
-    Entropy      mean entropy of the policy before the step
+    Entropy      mean entropy (``ac.pi.entropy(pi)``) of the policy before the step
 
 Spinning Up's vpg.py (and the lab sheet's transcript) takes DeltaLossPi and KL
 from the loss computed before the step instead, so it always shows 0 there
 (DeltaLossPi 0, KL −1e-09): that convention is accepted too. The reference
 measures them after the step, so that they say how far the step went.
 
-The batch ``data`` is a dict of float32 tensors (N steps in this process):
+The batch ``data`` is a dict of float tensors (N steps in this process),
+float32 in training and float64 in the grader (make new ones with ``zeros_like``
+or no dtype):
     data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
     data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
     data['adv']   [N]  advantages, normalised to mean 0, std 1
@@ -44,7 +46,9 @@ The batch ``data`` is a dict of float32 tensors (N steps in this process):
 
 The actor-critic ``ac``:
     pi, logp = ac.pi(obs, act)   pi: a torch distribution; logp: [N]
-    pi.entropy()                 [N]
+    ac.pi.entropy(pi)            [N] the entropy of the whole action: for Box actions the
+                                 sum over its dimensions (pi.entropy() is [N, act_dim] there)
+                                 (for pi_info and the log, pi.entropy().mean() is accepted too)
     ac.v(obs)                    [N] value estimates
 """
 
@@ -56,7 +60,8 @@ def loss_pi_fn(data, ac):
 
     Returns ``(loss_pi, pi_info)``: ``loss_pi`` a scalar tensor whose gradient
     reaches the actor's parameters; ``pi_info`` a dict of floats with ``kl``
-    (approximate KL to the policy that collected the data) and ``ent`` (mean entropy).
+    (approximate KL to the policy that collected the data)
+    and ``ent`` (the mean over the batch of ``ac.pi.entropy(pi)``).
     """
     obs, act, adv, logp_old = data["obs"], data["act"], data["adv"], data["logp"]
     # TODO: write loss_pi_fn here (the docstring says what it does).

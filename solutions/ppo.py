@@ -36,8 +36,8 @@ Where a second reading is just as reasonable, the grader accepts it too:
                  loss recomputed after the loop
     KL           approximate KL(π_k ‖ π_θ) = mean(logp_old − logp), at the last policy step
                  (the value the early stop looked at); also accepted: recomputed after the loop
-    Entropy      mean entropy of the policy before any step (π_k); also accepted: at the
-                 last policy step, or recomputed after the loop
+    Entropy      mean entropy (``ac.pi.entropy(pi)``) of the policy before any step (π_k);
+                 also accepted: at the last policy step, or recomputed after the loop
     ClipFrac     the fraction of the batch whose ratio lies outside [1 − ε, 1 + ε], at the
                  last policy step; also accepted: recomputed after the loop
     StopIter     the number of policy steps taken: train_pi_iters, or fewer when the KL
@@ -46,7 +46,9 @@ Where a second reading is just as reasonable, the grader accepts it too:
                  grader accepts both)
 The reference logs the first reading of each: it is what Spinning Up's ppo.py logs.
 
-The batch ``data`` is a dict of float32 tensors (N steps in this process):
+The batch ``data`` is a dict of float tensors (N steps in this process),
+float32 in training and float64 in the grader (make new ones with ``zeros_like``
+or no dtype):
     data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
     data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
     data['adv']   [N]  advantages, normalised to mean 0, std 1
@@ -55,7 +57,9 @@ The batch ``data`` is a dict of float32 tensors (N steps in this process):
 
 The actor-critic ``ac``:
     pi, logp = ac.pi(obs, act)   pi: a torch distribution; logp: [N]
-    pi.entropy()                 [N]
+    ac.pi.entropy(pi)            [N] the entropy of the whole action: for Box actions the
+                                 sum over its dimensions (pi.entropy() is [N, act_dim] there)
+                                 (for pi_info and the log, pi.entropy().mean() is accepted too)
     ac.v(obs)                    [N] value estimates
 """
 
@@ -69,7 +73,8 @@ def loss_pi_fn(data, ac, clip_ratio):
 
     Returns ``(loss_pi, pi_info)``: ``loss_pi`` a scalar tensor whose gradient
     reaches the actor's parameters; ``pi_info`` a dict of floats with
-    ``kl`` (approximate KL), ``ent`` (mean entropy) and ``cf`` (clip fraction).
+    ``kl`` (approximate KL),
+    ``ent`` (the mean over the batch of ``ac.pi.entropy(pi)``) and ``cf`` (clip fraction).
 
     Hints: ``torch.exp`` for the ratio, ``torch.clamp(x, lo, hi)`` for the clip,
     ``torch.min(a, b)`` for the elementwise minimum, ``.mean()`` over the batch,
@@ -84,7 +89,7 @@ def loss_pi_fn(data, ac, clip_ratio):
 
     # Diagnostics only: floats, outside the graph.
     approx_kl = (logp_old - logp).mean().item()
-    ent = pi.entropy().mean().item()
+    ent = ac.pi.entropy(pi).mean().item()
     clipped = ratio.gt(1 + clip_ratio) | ratio.lt(1 - clip_ratio)
     clipfrac = clipped.float().mean().item()
     pi_info = dict(kl=approx_kl, ent=ent, cf=clipfrac)
@@ -117,6 +122,9 @@ def update_rule(
     2. Up to ``train_pi_iters`` policy steps: zero_grad, loss_pi_fn, backward,
        ``mpi_avg_grads(ac.pi)``, step. Before each step, stop early once
        ``mpi_avg(pi_info['kl']) > 1.5 * target_kl``: the new policy has moved far enough.
+       For example, with target_kl = 0.01 and KLs of 0, 0.006, 0.012 and 0.016 at the
+       first four iterations' loss_pi_fn calls, three steps are taken, the fourth call
+       stops the loop before its step, and StopIter = 3.
     3. ``train_v_iters`` value steps in the same way, with ``mpi_avg_grads(ac.v)``.
     4. ``logger.store(LossPi=..., LossV=..., KL=..., Entropy=..., ClipFrac=...,
        DeltaLossPi=..., DeltaLossV=..., StopIter=...)`` with floats.

@@ -31,17 +31,21 @@ SB3 take it), not over the whole rollout: each step's weights then have the same
 scale whatever the minibatch.
 
 What is logged each update (the columns of the table):
-    LossPi       −L_clip on the whole rollout before any step (advantages normalised over it)
+    LossPi       loss_pi_fn's loss, −L_clip − ent_coef · mean entropy, on the whole rollout
+                 before any step (advantages normalised over it)
     LossV        L_V on the whole rollout before any step
     DeltaLossPi  the same loss recomputed after the update, minus LossPi
     DeltaLossV   the same loss recomputed after the update, minus LossV
     KL           approximate KL(π_old ‖ π_θ) = mean(logp_old − logp) on the whole rollout
                  after the update
-    Entropy      the policy's mean entropy on the whole rollout before any step
+    Entropy      the policy's mean entropy (``ac.pi.entropy(pi)``) on the whole rollout before
+                 any step
     ClipFrac     the fraction of steps whose ratio lies outside [1 − ε, 1 + ε], averaged
                  over every minibatch step
 
-The batch ``data`` is a dict of float32 tensors (B steps in this process):
+The batch ``data`` is a dict of float tensors (B steps in this process),
+float32 in training and float64 in the grader (make new ones with ``zeros_like``
+or no dtype):
     data['obs']   [B, obs_dim]  observations (normalised, with --norm_obs)
     data['act']   [B, act_dim] (Box actions) or [B] (Discrete actions)
     data['adv']   [B]  GAE-λ advantages, NOT normalised (normalise per minibatch)
@@ -51,8 +55,8 @@ The batch ``data`` is a dict of float32 tensors (B steps in this process):
 
 The actor-critic ``ac``:
     pi, logp = ac.pi(obs, act)   pi: a torch distribution; logp: [B]
-    pi.entropy()                 [B] (Discrete) or [B, act_dim] (Box: sum over the last axis
-                                 for the entropy of the whole action; or use ``ac.pi.entropy(pi)``)
+    ac.pi.entropy(pi)            [B] the entropy of the whole action: for Box actions the
+                                 sum over its dimensions (pi.entropy() is [B, act_dim] there)
     ac.v(obs)                    [B]
 """
 

@@ -1,47 +1,30 @@
-"""Hashed answers, for notebook checks that give instant feedback without giving the answer.
+"""What a student notebook's check cells say about an answer: its form, never its value.
 
-The student version of a graded notebook checks an answer against a digest of
-its rounded value (the idea of okpy's locked tests and CS188's hashed answers),
-so the notebook holds no answer in plain text; the grader holds the values.
+A lecture notebook's answers are a few numbers each, and any check that says "right" or
+"wrong" offline can be run backwards: a hash of an answer rounded to 3 decimals falls to a
+brute force in seconds for a scalar and in minutes for a 2-vector. So the student version
+of a graded notebook holds no answer in any form. Its check cells say whether an answer is
+there and has the answer's shape, with finite numbers; whether it is *right* is graded by
+the autograder, which alone holds the values (grader/data/<notebook>.json). The solution
+version checks the values themselves (``close`` in the notebook's source).
 
-    digest("delta", -0.8)                  the digest tools/make_notebooks.py writes
-    matches("delta", delta, "3a6f...")     True when delta rounds to the same value
+    check_form("fisher", fisher, (2, 2))   prints "form ok: ..." or raises AssertionError
 """
 
 from __future__ import annotations
 
-import hashlib
-import itertools
-
 import numpy as np
 
-DECIMALS = 3
-STEP = 10.0**-DECIMALS
 
-
-def _text(name: str, value: np.ndarray) -> str:
-    rounded = np.round(value.reshape(-1), DECIMALS) + 0.0  # + 0.0: no "-0.000"
-    return f"{name}:{list(value.shape)}:" + ",".join(f"{x:.{DECIMALS}f}" for x in rounded)
-
-
-def digest(name: str, value) -> str:
-    """The digest of ``value`` (a number or a vector), rounded to ``DECIMALS``, salted by name."""
-    text = _text(name, np.asarray(value, dtype=float))
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def matches(name: str, value, expected_digest: str) -> bool:
-    """``value`` has the shape of the answer and is within about ``STEP`` of it.
-
-    Rounding puts two values 1e-4 apart on either side of a rounding boundary
-    into different bins, so each component is also tried one step either way.
-    """
+def check_form(name: str, value, shape: tuple) -> None:
+    """Say whether ``value`` is an answer of ``shape`` (``()`` for a number), all finite."""
+    what = "a number" if shape == () else f"an array of shape {shape}"
     try:
-        value = np.asarray(value, dtype=float)
+        array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        return False
-    flat = value.reshape(-1)
-    for shift in itertools.product((0.0, -STEP, STEP), repeat=flat.size):
-        if digest(name, (flat + np.array(shift)).reshape(value.shape)) == expected_digest:
-            return True
-    return False
+        raise AssertionError(f"{name} must be {what}, not {type(value).__name__}") from None
+    if array.shape != tuple(shape):
+        raise AssertionError(f"{name} must be {what}; it has shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise AssertionError(f"{name} holds NaN or infinity")
+    print(f"form ok: {name} is {what}; the autograder grades its value")

@@ -2,7 +2,6 @@
 
 import json
 import math
-import time
 
 import pytest
 
@@ -11,7 +10,6 @@ from grader.curves import BANDS, CURVE_CHECKS, CURVE_POINTS, ENVS, SEEDS, judge,
 from grader.grade import LABS, grade, summary
 from grader.implementations import materialise
 from grader.make_results import band_of
-from spinup_lite.algos import get_lab
 
 from .helpers import ROOT, run_script
 
@@ -114,21 +112,52 @@ def hanging_ppo(tmp_path):
     return tmp_path / "ppo.py"
 
 
-def test_a_hanging_update_is_stopped_and_skips_the_rest_of_its_lab(tmp_path):
+def test_a_hanging_update_is_stopped_at_its_cpu_limit_and_fails_that_check(tmp_path):
     path = hanging_ppo(tmp_path)
     jobs = [
-        dict(curves.make_job("ppo", path, env_id, seed), limit_s=8, batch=env_id)
+        dict(curves.make_job("ppo", path, env_id, seed), cpu_s=8, batch=env_id)
         for env_id in ("CartPole-v1", "Pendulum-v1")
         for seed in SEEDS
     ]
-    start = time.monotonic()
-    results = train_all(jobs, procs=2)
-    # One limit per process, not one per seed: the batch's other seeds never start.
-    assert time.monotonic() - start < 8 * 2 + 10
-    assert "took longer than 8 s" in results[0]["error"]
-    assert "took longer than 8 s" in results[len(SEEDS)]["error"]
-    assert all("error" in r for r in results)
-    assert all(r.get("skipped") for i, r in enumerate(results) if i % len(SEEDS))
+    results = train_all(jobs, procs=1)
+    # One limit per check, not one per seed: the check's other seeds never start. Without
+    # proof that the code hangs, the other env is still graded, and fails on its own limit.
+    for first in (0, len(SEEDS)):
+        assert "more than its limit of 8, and was stopped" in results[first]["error"]
+        assert all(r.get("skipped") for r in results[first + 1 : first + len(SEEDS)])
+
+
+def test_a_proven_hang_skips_the_rest_of_its_lab(tmp_path):
+    path = hanging_ppo(tmp_path)
+    jobs = [
+        dict(curves.make_job("ppo", path, env_id, seed), cpu_s=8, batch=env_id)
+        for env_id in ("CartPole-v1", "Pendulum-v1")
+        for seed in SEEDS
+    ]
+    # proven_hangs: the numbers checks saw update_rule hang.
+    results = train_all(jobs, procs=1, proven_hangs={"ppo"})
+    assert "more than its limit of 8" in results[0]["error"]
+    assert all(r.get("skipped") for r in results[1:])
+    assert "an earlier ppo run hung" in results[len(SEEDS)]["error"]
+
+
+def test_a_run_that_waits_instead_of_computing_is_stopped_and_skips_its_lab(tmp_path, monkeypatch):
+    source = (ROOT / "solutions" / "ppo.py").read_text()
+    source = source.replace(
+        "def update_rule(",
+        "def update_rule(*args, **kwargs):\n    import time\n    time.sleep(10**6)\n\n\n"
+        "def _unused(",
+        1,
+    )
+    (tmp_path / "ppo.py").write_text(source)
+    monkeypatch.setattr(curves, "STALL_S", 4.0)
+    jobs = [
+        dict(curves.make_job("ppo", tmp_path / "ppo.py", env_id, 1000), batch=env_id)
+        for env_id in ("CartPole-v1", "Pendulum-v1")
+    ]
+    results = train_all(jobs, procs=1)
+    assert "did no computing for 4 s" in results[0]["error"]
+    assert "an earlier ppo run hung" in results[1]["error"]
 
 
 def short(job, epochs=3):
@@ -204,29 +233,14 @@ def test_cli_only_curves_for_one_lab(tmp_path):
 def test_the_committed_reference_runs_are_what_the_reference_trains(lab, tmp_path):
     # The first epochs of seed 0 on the lab's first env (CartPole-v1 for most): a change to
     # solutions/ or to the training loop shows here; rerun python -m grader.make_results after.
-    from grader.make_results import run_dir
-    from spinup_lite.plot import read_progress
+    # Bit for bit only on a machine that results/machine.json says they reproduce on.
+    from grader import make_results
 
-    env_id = curves.lab_envs(lab)[0]
-    job = dict(
-        curves.make_job(lab, ROOT / "solutions" / f"{lab}.py", env_id, 0),
-        output_dir=str(tmp_path),
-    )
-    # Up to the first snapshot: the run's table, and what the grader measures playing it.
-    # (With --anneal_lr the learning rate depends on the run's length: it runs whole.)
-    first = job["evaluation"]["epochs"][0]
-    if not get_lab(lab).resolve({})["anneal_lr"]:
-        job["settings"] = {**job["settings"], "epochs": first + 1}
-    job["evaluation"] = {**job["evaluation"], "epochs": [first]}
-    (result,) = train_all([job])
-    committed = read_progress(run_dir(env_id, lab, 0) / "progress.txt")
-    # progress.txt keeps 6 significant digits.
-    ran = len(result["returns"])
-    assert ran > first and result["returns"] == pytest.approx(
-        list(committed["AverageEpRet"][:ran]), rel=1e-5
-    )
-    evaluated = json.loads((run_dir(env_id, lab, 0) / "evaluation.json").read_text())
-    assert result["evaluated"][0] == pytest.approx(evaluated["evaluated"][0])
+    here, which = make_results.reproduced_here()
+    if not here:
+        pytest.skip(f"{which}: another CPU's kernels round differently (a new machine is added "
+                    "by python -m grader.make_results --verify)")  # fmt: skip
+    assert make_results.reproduces(lab, tmp_path) == ""
 
 
 def test_the_results_readmes_are_what_their_commands_write():
@@ -237,3 +251,30 @@ def test_the_results_readmes_are_what_their_commands_write():
     bands = json.loads(BANDS.read_text())
     assert (ROOT / "results" / "README.md").read_text() == make_results.readme(bands)
     assert (ROOT / "results" / "lab_sheet" / "README.md").read_text() == lab_sheet.readme()
+
+
+def test_every_cpu_limit_is_a_stated_factor_above_the_reference():
+    # grader/data/reference_cpu.json: python -m grader.reference_cpu, on the machine it names.
+    measured = json.loads(curves.REFERENCE_CPU.read_text())["labs"]
+    for lab in LABS:
+        for env_id in curves.lab_envs(lab):
+            median = measured[lab][env_id]["median"]
+            assert ENVS[env_id]["cpu_s"] >= curves.CPU_FACTOR * median, (lab, env_id, median)
+
+
+@pytest.mark.slow
+def test_a_curve_grade_is_the_same_beside_ten_cpu_hogs():
+    # The limits are CPU time: a loaded machine makes grading slower, not different. One
+    # lab on one env keeps it short (benchmarks/grading_under_load.py grades a whole lab).
+    import importlib.util
+
+    path = ROOT / "benchmarks" / "grading_under_load.py"
+    spec = importlib.util.spec_from_file_location("grading_under_load", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+
+    quiet = bench.curve_grading("reinforce", envs=["CartPole-v1"])
+    with bench.hogs(10):
+        loaded = bench.curve_grading("reinforce", envs=["CartPole-v1"])
+    assert quiet["score"] == quiet["max_score"] > 0, quiet["messages"]
+    assert loaded["checks"] == quiet["checks"], loaded["messages"]

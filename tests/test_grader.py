@@ -60,6 +60,11 @@ def test_each_mutant_loses_points_where_it_should(name, tmp_path):
     graded = grade(materialise(name, tmp_path), labs=[MUTANTS[name][0]], only="numbers")
     failed = {g.check.name for g in graded if not g.result.passed}
     assert MUST_CATCH[name] <= failed, f"{name} slipped through: failed only {failed}"
+    # The feedback names this mutant's own mistake, or none: never another's.
+    own = MUTANTS[name][1].removeprefix("Mutant: ")
+    for g in graded:
+        said = public_message(g).partition("exactly what code with this mistake gives: ")[2]
+        assert said in ("", own), (g.check.name, said)
 
 
 @pytest.mark.parametrize("name", sorted(ALTERNATIVES))
@@ -107,16 +112,29 @@ def test_the_expected_values_come_from_the_reference():
 
 
 def test_the_mistakes_feedback_comes_from_the_mutants():
-    from grader.make_expected import MISTAKES, mistake_outputs
+    from grader.make_expected import (
+        MISTAKES,
+        fingerprint_line,
+        fingerprints,
+        mistake_outputs,
+        mutant_runs,
+    )
 
     committed = json.loads(MISTAKES.read_text())
-    fresh = json.loads(json.dumps(mistake_outputs()))
+    ran = mutant_runs()
+    fresh = json.loads(json.dumps(mistake_outputs(ran)))
+    # No mutant is ever named as another; grader/README.md gives the counts.
+    expected = json.loads((ROOT / "grader" / "data" / "expected.json").read_text())
+    counts = fingerprints(ran, committed, expected)
+    assert counts["other"] == 0, counts
+    assert fingerprint_line(counts) in (ROOT / "grader" / "README.md").read_text()
     assert {lab: set(m) for lab, m in fresh.items()} == {
         lab: set(m) for lab, m in committed.items()
     }
     for lab, mutants in committed.items():
         for name, mutant in mutants.items():
             assert fresh[lab][name]["mistake"] == mutant["mistake"]
+            assert fresh[lab][name]["checks"] == mutant["checks"]
             assert fresh[lab][name]["outputs"].keys() == mutant["outputs"].keys()
             for tid, outputs in mutant["outputs"].items():
                 if "loss" in outputs and isinstance(outputs["loss"]["value"], float):
@@ -419,3 +437,58 @@ def test_a_bad_sandbox_flag_is_a_clear_error_before_any_grading(flags, says, tmp
     result = run_script("-m", "grader", "--only", "numbers", *flags, cwd=tmp_path, check=2)
     assert says in result.stderr
     assert "Traceback" not in result.stderr
+
+
+def logged_entries(lab: str) -> dict[str, str]:
+    """The entries of the "What is logged" table of ``solutions/<lab>.py``'s docstring:
+    ``{key: its text}`` (continuation lines joined)."""
+    doc = (ROOT / "solutions" / f"{lab}.py").read_text().split('"""')[1]
+    table = doc[doc.index("What is logged") :].split("\n\n")[0].split(":\n", 1)[1]
+    entries: dict[str, str] = {}
+    for line in table.splitlines():
+        key, _, text = line.strip().partition(" ")
+        if line.startswith("    ") and not line.startswith("     ") and key.isidentifier():
+            entries[key] = text.strip()
+        elif entries:
+            last = list(entries)[-1]
+            entries[last] += " " + line.strip()
+    return entries
+
+
+@pytest.mark.parametrize("lab", LABS)
+def test_every_also_accepted_reading_in_a_docstring_is_registered(lab):
+    from grader.selftest import READINGS
+
+    entries = logged_entries(lab)
+    assert entries, lab
+    registered = {key for name, r in READINGS.items() if r[0] == lab for key in r[3]}
+    for key, text in entries.items():
+        if "also accepted" in text:
+            assert key in registered, (lab, key, text)
+    # And the other way: every reading the grader takes is one the docstring states, in the
+    # key's entry or in a paragraph that says it is accepted (vpg's Spinning Up convention,
+    # the entropy's per-dimension mean beside ac.pi.entropy).
+    doc = (ROOT / "solutions" / f"{lab}.py").read_text()
+    accepting = [p for p in doc.split("\n\n") if "accepted" in p]
+    for key in registered:
+        name = key.removeprefix("pi_info:")
+        assert "accepted" in entries.get(name, "") or any(
+            name in p or (name in ("Entropy", "ent") and "pi.entropy().mean()" in p)
+            for p in accepting
+        ), (lab, key)
+
+
+def test_the_report_says_what_it_did_not_grade(monkeypatch, tmp_path):
+    from grader import grade as grade_module
+
+    names = {c.name for c in CHECKS if c.lab == "ppo" and c.visibility == "visible"}
+    assert grade_module.left_out("ppo", {c.name for c in CHECKS if c.lab == "ppo"}) == (
+        "30 points of learning curves (not run: --only numbers, or --env)"
+    )
+    handout = tmp_path / "handout.json"
+    handout.write_text("{}")
+    monkeypatch.setattr(grade_module, "HANDOUT", handout)  # the student handout
+    hidden = sum(c.points for c in CHECKS if c.lab == "ppo" and c.visibility == "hidden")
+    assert grade_module.left_out("ppo", names).startswith(
+        f"{hidden:g} points of hidden checks, which run in the autograder"
+    )

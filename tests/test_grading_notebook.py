@@ -2,6 +2,7 @@
 
 import json
 import re
+from fractions import Fraction
 
 import nbformat
 import numpy as np
@@ -101,28 +102,78 @@ def test_each_unanswered_item_says_why_in_its_own_words(tmp_path):
     assert stopped == (False, "delta was not reached: it took too long")
 
 
-def test_the_student_notebook_holds_no_answer_but_its_checks_know_them():
-    from spinup_lite.answers import matches
+def answer_forms(name: str, value) -> list[str]:
+    """Regular expressions for the obvious ways of writing an answer down: each non-integer
+    component to 3-6 decimals (either sign) or as a small fraction, an integer vector as a
+    tuple or a list, an integer scalar as "name = k"."""
+    flat = [float(x) for x in np.asarray(value, dtype=float).reshape(-1)]
+    if all(abs(x - round(x)) < 1e-6 for x in flat):
+        ints = [int(round(x)) for x in flat]
+        if len(ints) == 1:
+            return [rf"\b{name}\s*(=|is)\s*{ints[0]}\b"]
+        return [
+            re.escape(o) + r",\s*".join(f.format(x) for x in ints) + re.escape(c)
+            for f in ("{}", "{}.0")
+            for o, c in ("()", "[]")
+        ]
+    forms = []
+    for x in flat:
+        if abs(x - round(x)) < 1e-6:
+            continue
+        forms += [rf"(?<![\d.]){re.escape(f'{abs(x):.{d}f}')}(?!\d)" for d in (3, 4, 5, 6)]
+        frac = Fraction(abs(x)).limit_denominator(30)
+        if frac.denominator > 1 and abs(float(frac) - abs(x)) < 1e-9:
+            forms.append(rf"(?<!\d){frac.numerator}\s*/\s*{frac.denominator}(?!\d)")
+            forms.append(re.escape(rf"\frac{{{frac.numerator}}}{{{frac.denominator}}}"))
+    return forms
 
-    student = nbformat.read(ROOT / "notebooks" / NB1.filename, as_version=4)
-    text = "\n".join(cell.source for cell in student.cells)
-    given = {0.0, 1.0, 0.8, 0.4, 0.5, 0.1, 0.9}  # the problem's own numbers
-    answers = json.loads(NB1.expected.read_text())["answers"]
-    for name, value in answers.items():
-        for x in np.atleast_1d(value):
-            if round(abs(x), 4) in given:
-                continue
-            for decimals in (2, 3, 4):
-                for form in (f"{x:.{decimals}f}", f"{x:.{decimals}f}".replace("-", "−")):
-                    assert form.rstrip("0") not in text, (name, form)
-    # Each check holds a digest that the answer matches and a wrong value does not.
-    digests = dict(re.findall(r'matches\("(\w+)", \w+, "([0-9a-f]{16})"\)', text))
-    assert set(digests) == set(answers)
-    for name, value in answers.items():
-        assert matches(name, value, digests[name])
-        assert matches(name, np.asarray(value) + 0.0009, digests[name])  # within TOL
-        assert not matches(name, np.asarray(value) + 0.01, digests[name])
-        assert not matches(name, -np.asarray(value) - 0.5, digests[name])
+
+def readable_text(cell) -> str:
+    """What a student reads in a cell without running it: all of a Markdown cell, and the
+    string literals of a code cell (its messages; its numbers are the problem's data)."""
+    if cell.cell_type == "markdown":
+        return cell.source
+    import ast
+
+    return "\n".join(
+        node.value
+        for node in ast.walk(ast.parse(cell.source))
+        if isinstance(node, ast.Constant) and isinstance(node.value, str)
+    )
+
+
+@pytest.mark.parametrize("lab", NOTEBOOKS)
+def test_the_student_notebook_gives_no_answer_away(lab):
+    graded = NOTEBOOKS[lab]
+    student = nbformat.read(ROOT / "notebooks" / graded.filename, as_version=4)
+    answers = json.loads(graded.expected.read_text())["answers"]
+    for i, cell in enumerate(student.cells):
+        text = readable_text(cell)
+        for name, value in answers.items():
+            for form in answer_forms(name, value):
+                found = re.search(form, text)
+                assert not found, (graded.filename, i, name, text[found.start() - 60 : found.end()])
+    # No hash of an answer either: a check says whether the answer has the answer's form.
+    assert not re.search(r"[0-9a-f]{16}", "\n".join(c.source for c in student.cells))
+    checks = re.findall(r'check_form\("(\w+)", \w+, (\([\d, ]*\))\)', "\n".join(
+        c.source for c in student.cells
+    ))  # fmt: skip
+    assert {name for name, _ in checks} == set(answers)
+    for name, shape in checks:
+        assert np.asarray(answers[name]).shape == eval(shape)  # noqa: S307 - our own literal
+
+
+def test_a_form_check_passes_the_shape_and_refuses_anything_else(capsys):
+    from spinup_lite.answers import check_form
+
+    check_form("delta", -0.8, ())
+    check_form("w", np.array([0.1, 0.2]), (2,))
+    assert "form ok: w is an array of shape (2,); the autograder grades its value" in (
+        capsys.readouterr().out
+    )
+    for bad, says in [([0.1], "it has shape (1,)"), ("x", "not str"), (float("nan"), "NaN")]:
+        with pytest.raises(AssertionError, match=re.escape(says)):
+            check_form("delta", bad, ())
 
 
 @pytest.mark.parametrize("lab", NOTEBOOKS)

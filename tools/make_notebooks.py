@@ -22,9 +22,13 @@ solution). A line
 
 and whatever comes before the first cell (the source's docstring, which lists the
 answer variables) goes into neither notebook. In the student version, a check
-against a literal answer, ``close(name, 0.8)``, becomes
-``matches("name", name, "<digest>")`` (spinup_lite/answers.py): it still says
-right or wrong at once, but the notebook holds no answer in plain text.
+against a literal answer, ``assert close(name, 0.8), "hint"`` and the
+``print("ok: name")`` after it, become ``check_form("name", name, ())``
+(spinup_lite/answers.py): it says whether the answer is there, with the answer's
+shape, and leaves its value to the autograder, so the student notebook holds no
+answer in any form, not even a hash of one (a rounded answer's hash falls to a
+brute force). Markdown that gives an answer away belongs in a
+``[markdown solution]`` cell; tests/test_notebooks.py scans the student versions.
 
 A solution region is the code between ``### BEGIN SOLUTION`` and
 ``### END SOLUTION`` (the markers of tools/make_labs.py) inside a code cell;
@@ -50,7 +54,6 @@ import nbformat
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script: tools/ is on the path, the root is not
     sys.path.insert(0, str(ROOT))
-from spinup_lite.answers import digest  # noqa: E402
 from tools.solution_markers import split_regions  # noqa: E402  (the labs' solution markers)
 
 CELL = re.compile(r"^# %%(?: \[(?P<kind>[a-z ]+)\])?\s*$")
@@ -117,31 +120,67 @@ def answer_name(region: str, where: str) -> str:
     return targets[0].id
 
 
-# A check against a literal answer, ``close(name, 0.8)``, ``close(name, [0.72, 1.0])`` or a
-# matrix, ``close(name, [[1.0, 0.0], [0.0, 1.0]])``: the student version checks a digest of it
-# instead (spinup_lite/answers.py).
-CHECK = re.compile(r"\bclose\((?P<name>\w+), (?P<value>-?[\d.]+|\[[-\d., \[\]]+\])\)")
+def _value_check(node: ast.stmt) -> tuple[str, tuple] | None:
+    """``(name, shape)`` if ``node`` is ``assert close(name, literal), ...``: a check of an
+    answer against its value (a number, a vector or a matrix)."""
+    call = node.test if isinstance(node, ast.Assert) else None
+    if not (isinstance(call, ast.Call) and getattr(call.func, "id", None) == "close"):
+        return None
+    name, literal = call.args
+    try:
+        value = ast.literal_eval(literal)
+    except ValueError:
+        return None  # a check against another computed value, not a literal answer
+    return name.id, tuple(len(x) for x in _nested(value))
 
 
-def lock(code: str) -> str:
-    """``code`` with every ``close(name, literal)`` replaced by a hashed check of it."""
+def _nested(value):
+    """The lengths along each axis of a nested list, as arrays' shapes go."""
+    while isinstance(value, list):
+        yield value
+        value = value[0]
 
-    def hashed(match: re.Match) -> str:
-        name, value = match["name"], ast.literal_eval(match["value"])
-        return f'matches("{name}", {name}, "{digest(name, value)}")'
 
-    return CHECK.sub(hashed, code)
+def lock(code: str, where: str = "source") -> str:
+    """``code`` with every check of an answer against its value, and the ``print("ok:
+    name")`` that follows it, replaced by a check of its form."""
+    try:
+        tree = ast.parse(code)
+    except SyntaxError:
+        return code  # a piece of a cell around a solution region: it holds no check
+    lines = code.split("\n")
+    edits = []  # (first line, last line, replacement), 0-based
+    for node in ast.walk(tree):
+        body = getattr(node, "body", None)
+        for i, stmt in enumerate(body if isinstance(body, list) else []):
+            found = _value_check(stmt)
+            if found is None:
+                continue
+            name, shape = found
+            last = stmt.end_lineno
+            after = body[i + 1] if i + 1 < len(body) else None
+            if after is not None and ast.unparse(after) == f"print('ok: {name}')":
+                last = after.end_lineno
+            indent = lines[stmt.lineno - 1][: stmt.col_offset]
+            form = f'{indent}check_form("{name}", {name}, {shape})'
+            edits.append((stmt.lineno - 1, last - 1, form))
+    for first, last, text in sorted(edits, reverse=True):
+        lines[first : last + 1] = [text]
+    locked = "\n".join(lines)
+    if "close(" in locked and "assert close(" in code and edits == []:
+        raise ValueError(f"{where}: a value check that make_notebooks cannot lock")
+    return locked
 
 
 def render_code(code: str, version: str, where: str) -> tuple[str, list[str]]:
     """A code cell's source for ``version``, and the answer names its regions assign.
 
-    In the student version, checks against literal answers are hashed (:func:`lock`).
+    In the student version, checks against literal answers check the form (:func:`lock`).
     """
     out, names = [], []
     for piece in split_regions(code, where):
         if not piece.solution:
-            out.append(piece.text if version == "solution" else lock(piece.text))
+            out.append(piece.text if version == "solution" else lock(piece.text, where))
             continue
         name = answer_name(piece.text, where)
         names.append(name)

@@ -24,6 +24,14 @@ INFO_KEYS = ("kl", "ent")  # what pi_info must hold
 LOGGED = ("LossPi", "LossV", "KL", "Entropy", "DeltaLossPi", "DeltaLossV", "BacktrackIters")
 
 
+# TRPO's step, s = √(2δ / xᵀFx) · x with x ≈ F⁻¹g, does not depend on the advantages' scale,
+# but an ε that guards CG's denominators (the reference's and Spinning Up's 1e-8) does: on the
+# normalised batches rᵀr falls near ε within ten iterations, and CG with and without it part
+# by about the tolerance. With the advantages 1e4 times larger, rᵀr and pᵀAp stay far above ε
+# until x has converged, and both score every point (the self-test's trpo_cg_unguarded).
+ADV_SCALE = 1e4
+
+
 def _update(case, **settings):
     defaults = dict(
         delta=0.01,
@@ -34,7 +42,12 @@ def _update(case, **settings):
         train_v_iters=10,
         vf_lr=1e-3,
     )
-    return {"kind": "update", "case": case, "settings": {**defaults, **settings}}
+    return {
+        "kind": "update",
+        "case": case,
+        "adv_scale": ADV_SCALE,
+        "settings": {**defaults, **settings},
+    }
 
 
 # Fisher-vector products on three vectors each (seeds 0-2), at θ = θ_k (the ratio_one
@@ -82,11 +95,13 @@ TASKS = value_tasks(
         **CG,
         "update:discrete": _update("discrete"),
         "update:box": _update("box"),
-        # Little damping makes the quadratic model trust the KL's curvature: on these
-        # batches the full step overshoots δ, and the line search shrinks it twice
-        # (ratio_one) or, on a policy surer of its actions, ten times without success.
-        "update:backtrack": _update("ratio_one", delta=0.05, damping=1e-3),
-        "update:rejected": _update("confident", delta=5.0, damping=1e-3),
+        # Little damping makes the quadratic model trust the KL's curvature: on the box
+        # batch the full step overshoots δ, and the line search shrinks it twice (KL̄/δ =
+        # 2.35, 1.21, 0.64 at j = 0, 1, 2); on a policy surer of its actions, no try in ten
+        # improves L. Damping 0.01, not less: at 1e-3, CG's x moves by 7% with the kernel
+        # even in float64 (python -m grader.portability measures every margin).
+        "update:backtrack": _update("box", delta=0.2, damping=0.01),
+        "update:rejected": _update("confident", delta=20.0, damping=0.01),
     }
 )
 

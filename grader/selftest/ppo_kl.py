@@ -81,6 +81,12 @@ MUTANTS = {
 # Other readings of the logged values that the docstring accepts (each is a correct
 # alternative too): (what it is, [(old, new), ...], the logged keys it adds accepted values to).
 READINGS = {
+    "ppo_kl_entropy_per_dimension": (
+        "Reading: the entropy as the mean over the batch and every action dimension, "
+        "pi.entropy().mean() (for Box actions the whole action's entropy / act_dim).",
+        [("ent=ac.pi.entropy(pi).mean().item()", "ent=pi.entropy().mean().item()")],
+        ("Entropy", "pi_info:ent"),
+    ),
     "ppo_kl_logged_after_the_loop": (
         "Alternative (correct): DeltaLossV recomputed after the value loop, Entropy after the "
         "policy steps.",

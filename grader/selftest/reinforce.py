@@ -104,4 +104,11 @@ ALTERNATIVES = {
     ),
 }
 
-READINGS: dict = {}
+READINGS = {
+    "reinforce_entropy_per_dimension": (
+        "Reading: the entropy as the mean over the batch and every action dimension, "
+        "pi.entropy().mean() (for Box actions the whole action's entropy / act_dim).",
+        [("ent=ac.pi.entropy(pi).mean().item()", "ent=pi.entropy().mean().item()")],
+        ("Entropy", "pi_info:ent"),
+    ),
+}

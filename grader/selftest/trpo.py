@@ -120,6 +120,20 @@ ALTERNATIVES = {
             )
         ],
     ),
+    "trpo_cg_unguarded": (
+        "Alternative: conjugate gradient without the ε in its denominators, as the docstring "
+        "writes it.",
+        [
+            (
+                "        alpha = r_dot / (p @ Ap + 1e-8)  # ε: no division by 0 once r is 0\n",
+                "        alpha = r_dot / (p @ Ap)\n",
+            ),
+            (
+                "        p = r + (r_dot_new / (r_dot + 1e-8)) * p\n",
+                "        p = r + (r_dot_new / r_dot) * p\n",
+            ),
+        ],
+    ),
     "trpo_kl_by_hand": (
         "Alternative: the KL written out by hand, from the probabilities or the means and stds.",
         [
@@ -140,6 +154,12 @@ ALTERNATIVES = {
 
 # Other readings of the logged values that the docstring accepts.
 READINGS = {
+    "trpo_entropy_per_dimension": (
+        "Reading: the entropy as the mean over the batch and every action dimension, "
+        "pi.entropy().mean() (for Box actions the whole action's entropy / act_dim).",
+        [("ent=ac.pi.entropy(pi).mean().item()", "ent=pi.entropy().mean().item()")],
+        ("Entropy", "pi_info:ent"),
+    ),
     "trpo_spinup_backtrack_iters": (
         "Reading: BacktrackIters = backtrack_iters - 1 when no step passes, as Spinning Up logs it.",
         [
@@ -149,5 +169,15 @@ READINGS = {
             )
         ],
         ("BacktrackIters",),
+    ),
+    "trpo_delta_loss_v_after": (
+        "Reading: DeltaLossV recomputed after the value steps, minus LossV.",
+        [
+            (
+                "        DeltaLossV=loss_v.item() - v_l_old,\n",
+                "        DeltaLossV=loss_v_fn(data, ac).item() - v_l_old,\n",
+            )
+        ],
+        ("DeltaLossV",),
     ),
 }

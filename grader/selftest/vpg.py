@@ -65,6 +65,12 @@ MUTANTS = {
 # Other readings of the logged values that the docstring accepts (each is a correct
 # alternative too): (what it is, [(old, new), ...], the logged keys it adds accepted values to).
 READINGS = {
+    "vpg_entropy_per_dimension": (
+        "Reading: the entropy as the mean over the batch and every action dimension, "
+        "pi.entropy().mean() (for Box actions the whole action's entropy / act_dim).",
+        [("ent = ac.pi.entropy(pi).mean().item()", "ent = pi.entropy().mean().item()")],
+        ("Entropy", "pi_info:ent"),
+    ),
     "vpg_spinning_up_logging": (
         "Alternative (correct): Spinning Up's vpg.py, which takes DeltaLossPi and KL from the "
         "loss before the step (so DeltaLossPi is 0).",

@@ -126,7 +126,7 @@ not cell positions, so they are part of the notebook's interface:
 # %%
 import numpy as np
 
-from spinup_lite.answers import matches  # noqa: F401 - the hashed checks of the student version
+from spinup_lite.answers import check_form  # noqa: F401 - the student version's checks
 
 w0 = np.array([0.8, 1.0])  # Q_w(s, a=0) = w0ᵀx(s)
 w1 = np.array([0.4, 0.0])  # Q_w(s, a=1) = w1ᵀx(s)
@@ -296,8 +296,8 @@ if answered("w1_new"):
 # Both are "(the action's indicator minus the probability of action 1) times $x(s)$":
 # $\nabla_\theta \ln \pi(a \mid s) = \big(a - \sigma(z)\big)\, x(s)$.
 #
-# Here $a_0 = 0$ and $z = \theta_0^\top x(s_0) = 1$, with $\sigma(1) \approx 0.7311$
-# (the notebook defines `sigmoid`). A vector of length 2.
+# Here $a_0 = 0$ and $z = \theta_0^\top x(s_0) = 1$ (the notebook defines `sigmoid`). A
+# vector of length 2.
 
 # %%
 ### BEGIN SOLUTION

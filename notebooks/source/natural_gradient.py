@@ -65,7 +65,7 @@ r = (1, 0, 0), and δ = 0.05:
 import matplotlib.pyplot as plt
 import numpy as np
 
-from spinup_lite.answers import matches  # noqa: F401 - the hashed checks of the student version
+from spinup_lite.answers import check_form  # noqa: F401 - the student version's checks
 
 rewards = np.array([1.0, 0.0, 0.0])
 theta_k = np.array([0.0, 0.0])
@@ -195,10 +195,15 @@ if answered("natural_grad"):
     print("ok: natural_grad")
 
 # %% [markdown]
+# Compare $x$ with $g$: which logits does each one move? At the uniform policy, where does
+# lowering $\theta_2$ move probability to, and does the objective care?
+
+# %% [markdown solution]
 # Here $F^{-1} g = (1, 0)$: raise $\theta_1$ only. The vanilla gradient also lowers
 # $\theta_2$, but at the uniform policy lowering $\theta_2$ mostly moves probability to the
 # third action, which the objective does not care about, and it spends KL doing so.
-#
+
+# %% [markdown]
 # ## Step 4: the step to the edge of the trust region
 #
 # The step $\beta x$ reaches the quadratic model's boundary, $\tfrac12 \beta^2 x^\top F x =
@@ -369,7 +374,7 @@ if answered("cg_x2"):
 # The first iterate is a step along the vanilla gradient (the steepest descent on the
 # quadratic $\tfrac12 x^\top F x - g^\top x$, whose contours are drawn); the second lands on
 # $F^{-1} g$ exactly, since $n = 2$. Steepest descent on the same quadratic zig-zags towards
-# it and never quite arrives. Here $F$ is well conditioned (its eigenvalues are 1/3 and 1/9);
+# it and never quite arrives. Here $F$ is well conditioned (its condition number is 3);
 # a network's Fisher matrix has eigenvalues spread over many orders of magnitude, where
 # steepest descent crawls and CG's 10 iterations still find the directions that matter.
 
