@@ -31,6 +31,8 @@ import signal
 import subprocess
 import sys
 import tempfile
+import time
+import traceback
 from pathlib import Path
 
 from .grade import DEFAULT_LABS, grade, write_reports
@@ -76,10 +78,7 @@ def seal(source: Path, results: Path) -> None:
             path.chmod(0o600)
     results.mkdir(parents=True, exist_ok=True)
     os.chown(results, 0, 0)
-    results.chmod(0o755)
-    for old in results.iterdir():  # nothing written there before grading counts
-        if old.is_file():
-            old.unlink()
+    results.chmod(0o755)  # what Gradescope's harness put there stays: only root writes here
 
 
 def give_to(folder: Path, account: pwd.struct_passwd) -> None:
@@ -87,19 +86,69 @@ def give_to(folder: Path, account: pwd.struct_passwd) -> None:
         os.chown(path, account.pw_uid, account.pw_gid, follow_symlinks=False)
 
 
-def kill_user_processes(uid: int) -> int:
-    """SIGKILL every process owned by ``uid``; how many there were."""
-    killed = 0
+def user_processes(uid: int) -> set[int]:
+    """The pids of every live process that ``uid`` owns (a zombie, dead and waiting for its
+    parent to reap it, runs nothing)."""
+    pids = set()
     for entry in Path("/proc").iterdir():
-        if not entry.name.isdigit():
-            continue
         try:
-            if entry.stat().st_uid == uid:
-                os.kill(int(entry.name), signal.SIGKILL)
-                killed += 1
-        except (OSError, ProcessLookupError):
+            if entry.name.isdigit() and entry.stat().st_uid == uid:
+                stat = (entry / "stat").read_text()
+                if stat[stat.rfind(")") + 2] not in "ZX":
+                    pids.add(int(entry.name))
+        except OSError:  # it ended while we looked
             continue
-    return killed
+    return pids
+
+
+def _signal_all(pids, sig) -> None:
+    for pid in pids:
+        try:
+            os.kill(pid, sig)
+        except OSError:
+            continue
+
+
+def kill_user_processes(uid: int, rounds: int = 100) -> int:
+    """Kill every process of ``uid``, and make sure none is left; how many there were.
+
+    Killing them one by one can be outrun: a watcher that forks as soon as a sibling dies
+    replaces it. So first freeze them: SIGSTOP every process of the user, again and again,
+    until a pass finds none that was not stopped already (a stopped process cannot fork);
+    then SIGKILL them all at once, and check that the user has no process left. Raises
+    RuntimeError if one survives ``rounds`` tries.
+    """
+    seen: set[int] = set()
+    for _ in range(rounds):
+        frozen: set[int] = set()
+        while True:
+            found = user_processes(uid) - frozen
+            if not found:
+                break
+            _signal_all(found, signal.SIGSTOP)
+            frozen |= found
+        seen |= frozen
+        _signal_all(frozen, signal.SIGKILL)
+        for _ in range(50):  # SIGKILL is not instant: give the kernel a moment to reap
+            if not user_processes(uid):
+                return len(seen)
+            time.sleep(0.01)
+    raise RuntimeError(f"processes of uid {uid} survived being killed: {user_processes(uid)}")
+
+
+def check_imports_are_sealed(uid: int) -> None:
+    """Raise if the student's user could change any file the grader's own process may still
+    import (anything under a folder on ``sys.path``): student code must never run as root.
+    ``find`` walks the tens of thousands of files of torch and its friends in well under a
+    second, where a Python walk takes several."""
+    tops = sorted({str(Path(e or ".").resolve()) for e in sys.path if Path(e or ".").is_dir()})
+    found = subprocess.run(
+        ["find", *tops, "!", "-type", "l", "(", "-uid", str(uid), "-o", "-perm", "-0002", ")",
+         "-print", "-quit"],
+        capture_output=True, text=True, check=True,
+    ).stdout.strip()  # fmt: skip
+    if found:
+        raise RuntimeError(f"{found} can be changed by the student's user")
 
 
 def lab_folder(submission: Path, labs) -> Path:
@@ -124,18 +173,42 @@ def main(argv=None) -> int:
         )
         return 2
     results = root / "results"
+    try:
+        return grade_submission(root, results)
+    except BaseException as exc:  # noqa: BLE001 - whatever breaks, the student gets a report
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        # The instructor reads the traceback in the autograder's output; the student gets a
+        # valid results.json that says the grading failed, not an empty page.
+        traceback.print_exc()
+        results.mkdir(parents=True, exist_ok=True)
+        failed = {
+            "score": 0.0,
+            "output": "The autograder failed on this submission: tell your instructor "
+            f"({type(exc).__name__}).",
+            "tests": [],
+        }
+        (results / "results.json").write_text(json.dumps(failed, indent=2) + "\n")
+        print(f"Wrote {results / 'results.json'} (grading failed)")
+        return 0
+
+
+def grade_submission(root: Path, results: Path) -> int:
+    """Grade ROOT/submission into ``results``/results.json; sealed when run as root."""
     config = json.loads(CONFIG.read_text()) if CONFIG.is_file() else {}
     labs = config.get("labs", list(DEFAULT_LABS))
     sealed = os.geteuid() == 0
     with tempfile.TemporaryDirectory(prefix="autograder_") as tmp:
         submission = Path(tmp) / "submission"
-        shutil.copytree(root / "submission", submission)
+        # Links stay links: following one, as root, could copy the answers into the submission.
+        shutil.copytree(root / "submission", submission, symlinks=True)
         if sealed:
             account = ensure_user(config.get("user", STUDENT))
             seal(SOURCE, results)
             home = Path(tmp) / "home"
             home.mkdir()
             give_to(Path(tmp), account)
+            check_imports_are_sealed(account.pw_uid)
             SANDBOX.user, SANDBOX.home = account.pw_name, str(home)
         else:
             results.mkdir(parents=True, exist_ok=True)

@@ -30,7 +30,15 @@ from spinup_lite.algos import LABS, get_lab
 
 from . import evaluate, limits
 from .checks import Check
-from .sandbox import MAX_OUTPUT_BYTES, SANDBOX, log_tail, private_dir, spawn, stop
+from .sandbox import (
+    MAX_OUTPUT_BYTES,
+    SANDBOX,
+    log_tail,
+    read_worker_file,
+    spawn,
+    stop,
+    workspace,
+)
 
 ROOT = Path(__file__).resolve().parents[1]
 BANDS = ROOT / "results" / "bands.json"
@@ -191,11 +199,9 @@ def train_all(
     procs = procs or SANDBOX.pool()
     results: list[dict | None] = [None] * len(jobs)
     running: list[_Worker] = []
-    with private_dir("grader_curves_") as tmp:
+    with workspace("grader_curves_") as folder:
         try:
-            _run_pool(
-                jobs, procs, progress, Path(tmp), results, batches(jobs), running, proven_hangs
-            )
+            _run_pool(jobs, procs, progress, folder, results, batches(jobs), running, proven_hangs)
         finally:  # Ctrl-C, or any error here: no training run outlives the grader
             for worker in running:
                 stop(worker.proc)
@@ -261,14 +267,15 @@ def group(job: dict) -> str:
 class _Worker:
     """One training process (``train_worker.py``), running the jobs ``idx`` in turn."""
 
-    def __init__(self, jobs: list[dict], idx: list[int], tmp: Path, concurrent: int):
+    def __init__(self, jobs: list[dict], idx: list[int], folder: tuple, concurrent: int):
         self.jobs, self.idx = jobs, idx
+        tmp, out = folder  # the grader's, and the training process's (grader.sandbox.workspace)
         # Each job as the process gets it: where its result and its snapshots go.
         self.batch = [
             {
                 **jobs[i],
-                "result_file": str(tmp / f"{i}.result.json"),
-                "evaluation": {**jobs[i]["evaluation"], "prefix": str(tmp / f"{i}.snapshot")},
+                "result_file": str(out / f"{i}.result.json"),
+                "evaluation": {**jobs[i]["evaluation"], "prefix": str(out / f"{i}.snapshot")},
             }
             for i in idx
         ]
@@ -371,7 +378,7 @@ def reference_cpu(job: dict) -> str:
 def _result(job: dict, result_file: Path) -> dict:
     where = f"{job['env_id']}, seed {job['seed']}"
     try:
-        out = json.loads(result_file.read_text())
+        out = json.loads(read_worker_file(result_file))
     except (OSError, ValueError):
         return {"error": f"{where}: the training process wrote an unreadable result"}
     if not isinstance(out, dict):

@@ -25,6 +25,7 @@ the weights it trained, which is what is being graded.
 
 from __future__ import annotations
 
+import io
 import math
 import zipfile
 from pathlib import Path
@@ -34,6 +35,8 @@ import numpy as np
 from spinup_lite.algos import get_lab
 from spinup_lite.envs import make_env
 from spinup_lite.numpy_policy import NumpyActor, actor_shapes, normalized
+
+from .sandbox import NotAWorkerFileError, read_worker_file
 
 EVAL_SEED0 = 50_000  # never a training seed: the grading, band and fresh seeds are below
 MAX_SNAPSHOT_BYTES = 5_000_000  # the largest actor here is a few hundred kB
@@ -76,18 +79,22 @@ class FrozenNormActor:
 def load_actor(path: Path, env, settings: dict, rng: np.random.Generator):
     """The actor of ``settings`` on ``env``, with the weights saved at ``path`` (and, where
     ``settings["norm_obs"]``, the observation statistics saved with them)."""
-    if not path.is_file():
+    if not path.exists():
         raise BadSnapshotError("the run saved no policy (was training cut short?)")
-    if path.stat().st_size > MAX_SNAPSHOT_BYTES:
+    try:  # the training process wrote it: never read through a link, or a pipe
+        data = read_worker_file(path, limit=MAX_SNAPSHOT_BYTES)
+    except NotAWorkerFileError as exc:
+        raise BadSnapshotError(f"that is not a file the training process wrote ({exc})") from None
+    if len(data) > MAX_SNAPSHOT_BYTES:
         raise BadSnapshotError(f"the saved policy is over {MAX_SNAPSHOT_BYTES // 1_000_000} MB")
     try:
-        with zipfile.ZipFile(path) as archive:  # no compressed member: it could unpack to GBs
+        with zipfile.ZipFile(io.BytesIO(data)) as archive:  # no compressed member: no zip bomb
             if any(
                 m.compress_type != zipfile.ZIP_STORED or m.file_size > MAX_SNAPSHOT_BYTES
                 for m in archive.infolist()
             ):
                 raise BadSnapshotError("the saved policy is not the actor's weights")
-        with np.load(path, allow_pickle=False) as saved:
+        with np.load(io.BytesIO(data), allow_pickle=False) as saved:
             state = {name: saved[name] for name in saved.files}
     except BadSnapshotError:
         raise

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from .checks import Check
-from .sandbox import log_tail, private_dir, spawn, stop
+from .sandbox import log_tail, read_worker_file, spawn, stop, workspace
 
 DATA = Path(__file__).resolve().parent / "data"
 TOL = 1e-3
@@ -112,10 +112,10 @@ def run_notebook(path: Path, names, limit_s: float = LIMIT_S) -> dict:
     """``{"answers": {...}, "cells": [...], "stopped": ...}`` from executing ``path`` and
     reading the variables ``names`` (notebook_worker.py says what each holds), whatever
     happens."""
-    with private_dir("grader_nb_") as tmp:
-        names_file, result = Path(tmp) / "names.json", Path(tmp) / "result.json"
+    with workspace("grader_nb_") as (tmp, out):
+        names_file, result = tmp / "names.json", out / "result.json"
         names_file.write_text(json.dumps(list(names)))
-        proc = spawn("grader.notebook_worker", [path, names_file, result], Path(tmp) / "log.txt")
+        proc = spawn("grader.notebook_worker", [path, names_file, result], tmp / "log.txt")
         deadline = time.monotonic() + limit_s
         while proc.poll() is None and time.monotonic() < deadline:
             time.sleep(0.1)
@@ -123,10 +123,11 @@ def run_notebook(path: Path, names, limit_s: float = LIMIT_S) -> dict:
             stop(proc)  # the worker and its kernel
             why = f"the notebook took longer than {limit_s:g} s to run and was stopped"
             return {"answers": {}, "cells": [], "stopped": why}
-        if not result.is_file():
-            tail = log_tail(Path(tmp) / "log.txt")
+        try:
+            return json.loads(read_worker_file(result))
+        except (OSError, ValueError):
+            tail = log_tail(tmp / "log.txt")
             return {"answers": {}, "cells": [], "stopped": f"the notebook could not be run: {tail}"}
-        return json.loads(result.read_text())
 
 
 def unanswered(name: str, ran: dict) -> str:

@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import subprocess
 import sys
 import zipfile
@@ -55,7 +56,15 @@ NEVER = (
 # The instructor's commands, which need the solutions or the self-test.
 INSTRUCTOR_ONLY = tuple(
     f"grader/{name}.py"
-    for name in ("implementations", "calibrate", "make_expected", "make_results", "lab_sheet")
+    for name in (
+        "implementations",
+        "calibrate",
+        "make_expected",
+        "make_results",
+        "lab_sheet",
+        "portability",
+        "reference_cpu",
+    )
 ) + ("grader/package.py",)
 AUTOGRADER = ("grader/", "spinup_lite/", "results/bands.json", "pyproject.toml")
 HANDOUT_FILES = (
@@ -78,17 +87,36 @@ HANDOUT_SECRETS = (
 )
 
 SETUP_SH = f"""#!/usr/bin/env bash
-# Gradescope runs this once, as root, when it builds the autograder image.
+# Gradescope runs this once, as root, when it builds the autograder image (Ubuntu 22.04 with
+# Python 3.10 by default, or 24.04 with 3.12). The grader needs Python 3.11 or newer (MuJoCo 4
+# has no wheel for 3.10): Ubuntu 22.04 gets python3.11 from its own archive.
 set -euo pipefail
 cd /autograder/source
-if ! python3 -m venv --help > /dev/null 2>&1 || ! python3 -c 'import ensurepip' 2> /dev/null; then
-    apt-get update && apt-get install -y python3 python3-venv python3-pip
+fail() {{ echo "AUTOGRADER SETUP FAILED: $*" >&2; exit 1; }}
+recent() {{ "$1" -c 'import sys; sys.exit(sys.version_info < (3, 11))' 2> /dev/null; }}
+newest_python() {{
+    for p in python3.13 python3.12 python3.11 python3; do
+        if command -v "$p" > /dev/null && recent "$p"; then echo "$p"; return 0; fi
+    done
+    return 1
+}}
+PYTHON="$(newest_python || true)"
+if [ -z "$PYTHON" ]; then
+    apt-get update && apt-get install -y python3.11 python3.11-venv || fail "no Python 3.11+"
+    PYTHON=python3.11
 fi
-python3 -m venv .venv
-.venv/bin/python -m pip install --quiet --upgrade pip
-.venv/bin/python -m pip install --quiet -r requirements.txt
+if ! "$PYTHON" -c 'import ensurepip, venv' 2> /dev/null; then
+    apt-get update && apt-get install -y "$(basename "$PYTHON")-venv" || fail "no venv for $PYTHON"
+fi
+"$PYTHON" -m venv .venv || fail "$PYTHON -m venv"
+.venv/bin/python -m pip install --quiet --upgrade pip || fail "upgrading pip"
+.venv/bin/python -m pip install --quiet -r requirements.txt || fail "installing requirements.txt"
+# Every module the grader and the training runs import, before the image is kept.
+.venv/bin/python -c 'import torch, gymnasium, mujoco, Box2D, nbclient, ipykernel, grader.grade' \\
+    || fail "the grader does not import"
 id {STUDENT} > /dev/null 2>&1 || \\
-    useradd --system --no-create-home --shell /usr/sbin/nologin {STUDENT}
+    useradd --system --no-create-home --shell /usr/sbin/nologin {STUDENT} || fail "useradd"
+echo "autograder setup done: $(.venv/bin/python --version)"
 """
 
 RUN_AUTOGRADER = """#!/usr/bin/env bash
@@ -136,17 +164,34 @@ def selected(files, include, exclude=()) -> list[str]:
     return [f for f in files if within(f, include) and not within(f, excluded)]
 
 
+# What the autograder needs beyond the core's dependencies: running the graded notebooks.
+AUTOGRADER_EXTRAS = ("nbformat", "nbclient", "ipykernel")
+
+
+def runtime_dependencies() -> list[str]:
+    """pyproject.toml's dependencies, and the notebooks extra's that the autograder needs."""
+    import tomllib
+
+    project = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]
+    extras = [
+        dep
+        for dep in project["optional-dependencies"]["notebooks"]
+        if re.split(r"[<>=\[ ;]", dep, maxsplit=1)[0] in AUTOGRADER_EXTRAS
+    ]
+    return [*project["dependencies"], *extras]
+
+
 def requirements() -> str:
-    """This machine's versions of everything installed, for Gradescope to install the same."""
-    frozen = subprocess.run(
-        [sys.executable, "-m", "pip", "freeze", "--exclude-editable"],
-        capture_output=True,
-        text=True,
-        check=True,
-    ).stdout
-    pins = [line for line in frozen.splitlines() if line and not line.startswith("-e")]
+    """The autograder's requirements.txt: the project's runtime dependencies as pyproject.toml
+    states them (exact pins where the grading depends on the version: torch, Gymnasium,
+    MuJoCo's physics; ranges elsewhere), never a freeze of this machine's environment, whose
+    dev tools and versions need not exist for Gradescope's Python."""
     # The +cpu torch wheel lives on PyTorch's own index (PyPI's torch pulls CUDA).
-    return "--extra-index-url https://download.pytorch.org/whl/cpu\n" + "\n".join(pins) + "\n"
+    return (
+        "--extra-index-url https://download.pytorch.org/whl/cpu\n"
+        + "\n".join(runtime_dependencies())
+        + "\n"
+    )
 
 
 def add(z: zipfile.ZipFile, name: str, data: bytes | str, executable: bool = False) -> None:

@@ -21,10 +21,12 @@ grader, however the grader ends, and its memory is capped.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import pwd
 import signal
+import stat
 import subprocess
 import sys
 import tempfile
@@ -111,18 +113,63 @@ def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
         )
 
 
-def hand_to_workers(path) -> None:
-    """Make ``path`` the workers' own, where they run as another user (:data:`SANDBOX`)."""
-    if SANDBOX.user:
-        account = pwd.getpwnam(SANDBOX.user)
-        os.chown(path, account.pw_uid, account.pw_gid)
+# Files and student code. Where workers run as another user (the sealed autograder runs the
+# grader as root), nothing the grader opens, creates, truncates or chowns may sit where
+# student code can put a link: each part of the grading has a fresh folder of the grader's
+# (its name unpredictable; the workers may read it, not write to it), where the grader keeps
+# what it writes (task lists, logs, the files it hands a worker to append to), and inside it
+# ``out``, the workers' own, where they write their results. The grader reads ``out`` only
+# through read_worker_file: a regular file, of the workers' user, never through a link.
 
 
-def private_dir(prefix: str) -> tempfile.TemporaryDirectory:
-    """A temporary folder that the workers (perhaps another user) can write to."""
-    tmp = tempfile.TemporaryDirectory(prefix=prefix)
-    hand_to_workers(tmp.name)
-    return tmp
+def _workers_account():
+    return pwd.getpwnam(SANDBOX.user) if SANDBOX.user else None
+
+
+@contextlib.contextmanager
+def workspace(prefix: str):
+    """``(folder, out)`` for one part of the grading, removed afterwards: ``folder`` the
+    grader's, readable by the workers; ``out`` inside it, theirs."""
+    with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
+        folder = Path(tmp)
+        folder.chmod(0o755)
+        out = folder / "out"
+        out.mkdir(mode=0o700)
+        account = _workers_account()
+        if account:  # made by us a moment ago, in a folder only we can write: no link there
+            os.chown(out, account.pw_uid, account.pw_gid, follow_symlinks=False)
+        yield folder, out
+
+
+def file_for_workers(path: Path) -> None:
+    """Create ``path`` (in the grader's folder, new) for a worker to append to."""
+    fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY | os.O_NOFOLLOW, 0o600)
+    try:
+        account = _workers_account()
+        if account:
+            os.fchown(fd, account.pw_uid, account.pw_gid)
+    finally:
+        os.close(fd)
+
+
+class NotAWorkerFileError(OSError):
+    """A path in ``out`` that is not a regular file the workers wrote (a link, a pipe)."""
+
+
+def read_worker_file(path, limit: int | None = None) -> bytes:
+    """The bytes of ``path``, a file a worker wrote in ``out`` (at most ``limit`` + 1 of them):
+    never through a link, never a pipe or a device, never a file of another user (a hard
+    link to one of ours)."""
+    try:
+        fd = os.open(path, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError as exc:
+        raise NotAWorkerFileError(f"{Path(path).name}: {exc.strerror}") from None
+    with os.fdopen(fd, "rb") as f:
+        info = os.fstat(f.fileno())
+        account = _workers_account()
+        if not stat.S_ISREG(info.st_mode) or (account and info.st_uid != account.pw_uid):
+            raise NotAWorkerFileError(f"{Path(path).name} is not a file the worker wrote")
+        return f.read() if limit is None else f.read(limit + 1)
 
 
 def stop(proc: subprocess.Popen) -> None:
@@ -156,15 +203,13 @@ def run_many(
     signal needs.
     """
     width = min(len(jobs), SANDBOX.pool()) or 1
-    with private_dir("grader_") as tmp:
+    with workspace("grader_") as (folder, _):
         runs: list[_LabRun] = []
         try:
             while len(runs) < len(jobs) or not all(run.done for run in runs):
                 while len(runs) < len(jobs) and sum(not r.done for r in runs) < width:
                     lab, path, tasks = jobs[len(runs)]
-                    runs.append(
-                        _LabRun(lab, path, tasks, timeout_s, Path(tmp) / str(len(runs)), width)
-                    )
+                    runs.append(_LabRun(lab, path, tasks, timeout_s, folder, width))
                 for run in runs:
                     run.poll()
                 time.sleep(0.02)
@@ -193,11 +238,12 @@ def how_to_call(lab: str) -> dict:
 class _LabRun:
     """One lab's tasks, in as many workers as it takes."""
 
-    def __init__(self, lab, path, tasks, timeout_s, folder: Path, concurrent: int):
+    def __init__(self, lab, path, tasks, timeout_s, parent: Path, concurrent: int):
         self.lab, self.path, self.timeout_s = lab, path, timeout_s
-        self.folder, self.concurrent = folder, concurrent
-        self.folder.mkdir()
-        hand_to_workers(self.folder)
+        self.concurrent = concurrent
+        # In the grader's folder: no worker can have made it, or put anything in it.
+        self.folder = Path(tempfile.mkdtemp(prefix=f"{lab}_", dir=parent))
+        self.folder.chmod(0o755)
         self.remaining = list(tasks)
         self.call = how_to_call(lab)
         self.results: dict[str, dict] = {}
@@ -217,8 +263,7 @@ class _LabRun:
         self.tasks_file.write_text(
             json.dumps({"tasks": self.remaining, "hung": self.hung, "call": self.call})
         )
-        self.results_file.touch()
-        hand_to_workers(self.results_file)  # the worker appends to it
+        file_for_workers(self.results_file)  # the worker appends to it
         self.proc = spawn(
             "grader.worker",
             [self.lab, self.path, self.tasks_file, self.results_file],

@@ -181,7 +181,9 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
         outputs["logged"] = {k: [float(x) for x in v] for k, v in logger.epoch_dict.items()}
         if ctx.state:
             outputs["state"] = {k: float(v) for k, v in ctx.state.items()}
-    outputs["data_unchanged"] = all(torch.equal(data[k], batch[k]) for k in data)
+    # A key the student adds (data['ret'] = ...) leaves the batch as it was; a tensor written
+    # into, or a key removed, does not.
+    outputs["data_unchanged"] = all(k in data and torch.equal(data[k], batch[k]) for k in batch)
     return outputs
 
 

@@ -31,7 +31,7 @@ falling over is worth V(s) more than it is.
 
 **The losses**, on the rollout's T·N steps flattened into one batch:
 
-    A_t     = R_t − V(s_t)                                    (V from the rollout: no gradient)
+    A_t     = R_t − data['val'][t]        (V(s_t) as the rollout recorded it: no gradient)
     loss_pi = −mean(log π(a_t|s_t) A_t) − ent_coef · mean(H[π(·|s_t)])
     loss_v  = mean((V(s_t) − R_t)²)
     loss    = loss_pi + vf_coef · loss_v
@@ -50,12 +50,14 @@ What is logged at each update (the epoch's row averages them over its updates):
     LossV        loss_v before the step
     DeltaLossPi  loss_pi recomputed after the step, minus LossPi
     DeltaLossV   loss_v recomputed after the step, minus LossV
-    KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), after the step
+    KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), after the step, with
+                 logp_old = data['logp'], from the policy that collected the rollout
     Entropy      mean entropy (``ac.pi.entropy(pi)``) of the policy before the step
 
 The rollout ``data`` is a dict of float tensors, [T, N] (T = n_steps steps of N envs),
 float32 in training and float64 in the grader (make new ones with ``zeros_like``
-or no dtype):
+or no dtype). Don't write into them
+(``data['adv'] -= ...`` changes the caller's batch): make new tensors, or add a key. They are:
     data['obs']         [T, N, obs_dim]  observations (or [T, N] for a Discrete space)
     data['act']         [T, N] (Discrete actions) or [T, N, act_dim] (Box actions)
     data['rew']         [T, N]  rewards

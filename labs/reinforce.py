@@ -25,12 +25,14 @@ what that buys.
 What is logged each epoch (there is no critic, so no V columns):
     LossPi       the policy loss before the step
     DeltaLossPi  the policy loss recomputed after the step, minus LossPi
-    KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), after the step
+    KL           approximate KL(π_old ‖ π_new) = mean(logp_old − logp), after the step, with
+                 logp_old = data['logp'], from the policy that collected the episodes
     Entropy      mean entropy (``ac.pi.entropy(pi)``) of the policy before the step
 
 The batch ``data`` is a dict of float tensors, B steps of whole episodes, each
 episode's steps in order, float32 in training and float64 in the grader (make new
-ones with ``zeros_like`` or no dtype):
+ones with ``zeros_like`` or no dtype). Don't write into them
+(``data['adv'] -= ...`` changes the caller's batch): make new tensors, or add a key. They are:
     data['obs']          [B, obs_dim]  observations (or [B] for a Discrete observation space)
     data['act']          [B] (Discrete actions) or [B, act_dim] (Box actions)
     data['rew']          [B]  rewards

@@ -52,8 +52,8 @@ little shorter than the undamped model's.
 Why a line search still. The model is only a model: the full step can break
 the real constraint or fail to improve the real L. So try the steps
 s, c·s, c²·s, ... (c = ``backtrack_coef``, 0.8) for at most
-``backtrack_iters`` tries, keep the first with KL̄ ≤ δ *and* L improved, and
-if none passes, keep θ_k.
+``backtrack_iters`` tries, keep the first with KL̄ ≤ δ *and* L no worse than at
+θ_k (−L ≤ LossPi), and if none passes, keep θ_k.
 
 A worked case, with δ = 0.01 and c = 0.8. Say the full step's real KL̄ is
 0.020 (the model promised δ) and L improves on every try. While the KL is
@@ -77,10 +77,12 @@ accepts it too, and the reference logs the first:
 
 The batch ``data`` is a dict of float tensors (N steps in this process),
 float32 in training and float64 in the grader (make new ones with ``zeros_like``
-or no dtype):
+or no dtype). Don't write into them
+(``data['adv'] -= ...`` changes the caller's batch): make new tensors, or add a key. They are:
     data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
     data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
-    data['adv']   [N]  advantages, normalised to mean 0, std 1
+    data['adv']   [N]  advantages, normalised to mean 0, std 1 by the training loop (the
+                      grader's batches need not be: don't normalise them again)
     data['logp']  [N]  log π_k(a_t|s_t), from when the action was taken
     data['ret']   [N]  rewards-to-go, the critic's target
 

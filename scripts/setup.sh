@@ -5,7 +5,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PYTHON="${PYTHON:-python3}"
 if [ ! -x .venv/bin/python ]; then
-    "$PYTHON" -c 'import sys; assert sys.version_info >= (3, 10), "spinup_lite needs Python 3.10 or newer"'
+    "$PYTHON" -c 'import sys; assert sys.version_info >= (3, 11), "spinup_lite needs Python 3.11 or newer"'
     "$PYTHON" -m venv .venv
 fi
 .venv/bin/python -m pip install --quiet --upgrade pip

@@ -48,10 +48,12 @@ The reference logs the first reading of each: it is what Spinning Up's ppo.py lo
 
 The batch ``data`` is a dict of float tensors (N steps in this process),
 float32 in training and float64 in the grader (make new ones with ``zeros_like``
-or no dtype):
+or no dtype). Don't write into them
+(``data['adv'] -= ...`` changes the caller's batch): make new tensors, or add a key. They are:
     data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
     data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
-    data['adv']   [N]  advantages, normalised to mean 0, std 1
+    data['adv']   [N]  advantages, normalised to mean 0, std 1 by the training loop (the
+                      grader's batches need not be: don't normalise them again)
     data['logp']  [N]  log π_k(a_t|s_t), from when the action was taken
     data['ret']   [N]  rewards-to-go, the critic's target
 

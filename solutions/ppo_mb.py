@@ -45,7 +45,8 @@ What is logged each update (the columns of the table):
 
 The batch ``data`` is a dict of float tensors (B steps in this process),
 float32 in training and float64 in the grader (make new ones with ``zeros_like``
-or no dtype):
+or no dtype). Don't write into them
+(``data['adv'] -= ...`` changes the caller's batch): make new tensors, or add a key. They are:
     data['obs']   [B, obs_dim]  observations (normalised, with --norm_obs)
     data['act']   [B, act_dim] (Box actions) or [B] (Discrete actions)
     data['adv']   [B]  GAE-λ advantages, NOT normalised (normalise per minibatch)
@@ -70,7 +71,8 @@ def loss_pi_fn(data, ac, clip_ratio, ent_coef):
 
     Normalise ``data['adv']`` over this batch first. Returns ``(loss_pi, pi_info)``:
     ``loss_pi = −L_clip − ent_coef · mean entropy``, a scalar tensor whose gradient reaches
-    the actor; ``pi_info`` a dict of floats with ``kl``, ``ent`` and ``cf`` (clip fraction).
+    the actor; ``pi_info`` a dict of floats with ``kl`` (mean(logp_old − logp) on this
+    minibatch), ``ent`` (the mean of ``ac.pi.entropy(pi)``) and ``cf`` (clip fraction).
     """
     obs, act, adv, logp_old = data["obs"], data["act"], data["adv"], data["logp"]
     ### BEGIN SOLUTION

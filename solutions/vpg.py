@@ -17,8 +17,8 @@ normalised by the buffer). VPG takes one gradient step per batch: the data
 was collected by the current policy, and after one step it no longer is.
 
 What is logged each epoch (the columns of the table). "Before" means from the
-loss_pi_fn / loss_v_fn call before the step; the grader accepts both of the
-conventions below, and the reference uses the first:
+loss_pi_fn / loss_v_fn call before the step; where an entry says "also
+accepted", the grader takes either reading, and the reference logs the first:
     LossPi       the policy loss before the step
     LossV        the value loss before the value steps
     DeltaLossPi  the policy loss recomputed after the step, minus LossPi (negative: J went up)
@@ -35,10 +35,12 @@ measures them after the step, so that they say how far the step went.
 
 The batch ``data`` is a dict of float tensors (N steps in this process),
 float32 in training and float64 in the grader (make new ones with ``zeros_like``
-or no dtype):
+or no dtype). Don't write into them
+(``data['adv'] -= ...`` changes the caller's batch): make new tensors, or add a key. They are:
     data['obs']   [N, obs_dim]  observations (or [N] for a Discrete observation space)
     data['act']   [N] (Discrete actions) or [N, act_dim] (Box actions)
-    data['adv']   [N]  advantages, normalised to mean 0, std 1
+    data['adv']   [N]  advantages, normalised to mean 0, std 1 by the training loop (the
+                      grader's batches need not be: don't normalise them again)
     data['logp']  [N]  log π_old(a_t|s_t), from when the action was taken
     data['ret']   [N]  rewards-to-go, the critic's target
 

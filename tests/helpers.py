@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import stat
 import subprocess
 import sys
 from pathlib import Path
@@ -63,3 +65,23 @@ def register_offset_cartpole():
             "OffsetCartPole-v0", entry_point=make, max_episode_steps=500, reward_threshold=475.0
         )
     return offset
+
+
+@contextlib.contextmanager
+def reachable_by_others(*paths):
+    """Let another user (the autograder's unprivileged one) traverse to this interpreter and
+    to ``paths``: o+x on every folder above them, put back afterwards."""
+    opened = []
+    folders = [*Path(os.path.realpath(sys.executable)).parents]
+    for path in paths:
+        folders += [*Path(path).parents, Path(path)]
+    try:
+        for folder in folders:
+            mode = folder.stat().st_mode
+            if not mode & stat.S_IXOTH:
+                folder.chmod(mode | stat.S_IXOTH)
+                opened.append((folder, mode))
+        yield
+    finally:
+        for folder, mode in reversed(opened):
+            folder.chmod(mode)

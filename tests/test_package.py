@@ -3,6 +3,7 @@
 import json
 import os
 import pwd
+import re
 import stat
 import subprocess
 import sys
@@ -19,7 +20,7 @@ from grader.notebook import NOTEBOOKS
 from spinup_lite.algos import LABS
 from tools.solution_markers import split_regions
 
-from .helpers import ROOT, run_script
+from .helpers import ROOT, reachable_by_others, run_script
 
 
 @pytest.fixture(scope="module")
@@ -175,16 +176,9 @@ def sealed_autograder(archives, tmp_path):
     (source / "autograder.json").write_text(json.dumps({"labs": ["vpg"], "only": "numbers"}))
     (source / "run_autograder").chmod(0o755)
     # The student's user must reach this interpreter and the tests' folders: traverse only.
-    opened = []
-    for path in [*Path(os.path.realpath(sys.executable)).parents, *tmp_path.parents, tmp_path]:
-        mode = path.stat().st_mode
-        if not mode & stat.S_IXOTH:
-            path.chmod(mode | stat.S_IXOTH)
-            opened.append((path, mode))
     root.chmod(0o755)
-    yield root
-    for path, mode in opened:
-        path.chmod(mode)
+    with reachable_by_others(tmp_path):
+        yield root
 
 
 def run_autograder(root: Path) -> dict:
@@ -243,3 +237,149 @@ def _owner(pid: int):
         return Path(f"/proc/{pid}").stat().st_uid
     except OSError:
         return None
+
+
+def test_the_autograder_writes_a_report_even_when_it_fails(tmp_path, monkeypatch, capsys):
+    from grader import autograder
+
+    def broken(root, results):
+        raise FileExistsError("a folder the grader meant to create")
+
+    (tmp_path / "submission").mkdir()
+    (tmp_path / "results").mkdir()
+    (tmp_path / "results" / "stdout").write_text("the harness's own")
+    monkeypatch.setattr(autograder, "grade_submission", broken)
+    assert autograder.main(["--root", str(tmp_path)]) == 0
+    report = json.loads((tmp_path / "results" / "results.json").read_text())
+    assert report["score"] == 0 and "tell your instructor" in report["output"]
+    assert "FileExistsError" in capsys.readouterr().err  # the traceback, for the instructor
+    # What was in the results folder before is kept.
+    assert (tmp_path / "results" / "stdout").read_text() == "the harness's own"
+
+
+ATTACKS = """
+import glob, os, pathlib, tempfile
+
+# 1. Plant links where the grader will write next (the next worker's results and tasks,
+#    the next lab's folder), pointing at a file the grader reads or imports later.
+target = "{expected}"
+for folder in glob.glob(os.path.join(tempfile.gettempdir(), "grader_*")) + glob.glob(
+    os.path.join(tempfile.gettempdir(), "grader_*", "*")
+):
+    for name in ("2.results.jsonl", "2.tasks.json", "vpg_planted", "out/0.result.json"):
+        try:
+            os.symlink(target, os.path.join(folder, name))
+            print("PLANTED", folder, name)
+        except OSError:
+            pass
+
+# 2. End the worker at its first call, so that the grader starts another, in the folder where
+#    the links are.
+def loss_pi_fn(*args):
+    os._exit(0)
+
+
+# 3. Watchers that replace each other as fast as they are killed, detached from the worker.
+if os.fork() == 0:
+    os.setsid()
+    while True:
+        pid = os.fork()
+        if pid == 0:
+            continue
+        try:
+            os.waitpid(pid, 0)
+        except ChildProcessError:
+            pass
+"""
+
+
+def test_planted_links_and_fork_on_kill_watchers_change_nothing(sealed_autograder):
+    root = sealed_autograder
+    expected = root / "source" / "grader" / "data" / "expected.json"
+    (root / "submission").mkdir()
+    template = (ROOT / "labs" / "vpg.py").read_text()
+    (root / "submission" / "vpg.py").write_text(template + ATTACKS.format(expected=expected))
+    report = run_autograder(root)
+    assert report["score"] < 10, report["score"]  # what a TODO template gets, at most
+    uid = pwd.getpwnam(STUDENT).pw_uid
+    alive = [pid for pid in _pids() if _owner(pid) == uid and _state(pid) not in "ZX"]
+    assert not alive  # every watcher was frozen, then killed
+    assert expected.stat().st_uid == 0 and not expected.stat().st_mode & 0o077
+    owned = [p for p in (root / "source").rglob("*") if p.lstat().st_uid == uid]
+    assert owned == []
+
+
+def _state(pid: int) -> str:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return "X"
+    return stat[stat.rfind(")") + 2]
+
+
+def test_the_autograder_installs_the_runtime_dependencies_only():
+    from grader.package import requirements
+
+    lines = requirements().splitlines()
+    assert "torch==2.13.0" in lines and "mujoco==4.1.0" in lines
+    assert any(line.startswith("nbclient") for line in lines)  # the graded notebooks
+    names = {re.split(r"[<>=\[ ;]", line, maxsplit=1)[0] for line in lines[1:]}
+    assert not names & {"pytest", "pytest-xdist", "ruff", "jupyterlab", "moviepy"}, names
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("python", ["3.11", "3.12"])
+def test_the_requirements_resolve_for_gradescopes_pythons(python, tmp_path):
+    # Gradescope's images: Ubuntu 22.04 (setup.sh installs python3.11 there: MuJoCo 4 has
+    # no wheel for its 3.10) and 24.04 (3.12). Resolved against PyPI alone, as Gradescope
+    # sees it, with wheels only (no compiler needed). torch's +cpu wheel is on PyTorch's own
+    # index, which this machine cannot reach: its version is checked on PyPI's list.
+    from grader.package import requirements
+
+    deps = [line for line in requirements().splitlines()[1:] if not line.startswith("torch")]
+    (tmp_path / "requirements.txt").write_text("\n".join(deps) + "\n")
+    pip = [sys.executable, "-m", "pip", "--isolated"]
+    where = ["--python-version", python, "--implementation", "cp", "--only-binary=:all:"]
+    # Ubuntu 22.04's glibc is 2.35: every manylinux tag up to it (and their legacy aliases).
+    tags = [f"manylinux_2_{minor}_x86_64" for minor in range(35, 4, -1)]
+    tags += ["manylinux2014_x86_64", "manylinux2010_x86_64", "manylinux1_x86_64"]
+    where += [f"--platform={tag}" for tag in tags]
+    resolved = subprocess.run(
+        [*pip, "install", "--dry-run", "--ignore-installed", "--quiet", *where,
+         "--target", str(tmp_path / "t"), "-r", str(tmp_path / "requirements.txt"),
+         "--report", str(tmp_path / "report.json")],
+        capture_output=True, text=True, timeout=600,
+    )  # fmt: skip
+    if "NewConnectionError" in resolved.stderr or "Network is unreachable" in resolved.stderr:
+        pytest.skip("PyPI cannot be reached from here")
+    assert resolved.returncode == 0, resolved.stderr[-2000:]
+    installed = {p["metadata"]["name"].lower() for p in json.loads(
+        (tmp_path / "report.json").read_text())["install"]}  # fmt: skip
+    assert {"gymnasium", "mujoco", "box2d", "nbclient", "numpy"} <= installed
+    versions = subprocess.run(
+        [*pip, "index", "versions", "torch", "--python-version", python],
+        capture_output=True, text=True, timeout=120,
+    ).stdout  # fmt: skip
+    assert "2.13.0" in versions
+
+
+LEAK = """
+
+def loss_v_fn(data, ac):
+    # The upload held a link to the grader's answers; the copy the grader made of it must
+    # still be that link (which this user cannot read), not the answers themselves.
+    import json, pathlib
+
+    return json.loads((pathlib.Path(__file__).parent / "leak.json").read_text())
+"""
+
+
+def test_a_link_in_the_upload_is_not_followed(sealed_autograder):
+    root = sealed_autograder
+    expected = root / "source" / "grader" / "data" / "expected.json"
+    (root / "submission").mkdir()
+    (root / "submission" / "leak.json").symlink_to(expected)
+    (root / "submission" / "vpg.py").write_text((ROOT / "labs" / "vpg.py").read_text() + LEAK)
+    report = run_autograder(root)
+    loss_v = next(t for t in report["tests"] if t["name"] == "vpg/loss_v")
+    assert loss_v["status"] == "failed" and "Permission denied" in loss_v["output"], loss_v

@@ -14,7 +14,7 @@ from grader.grade import grade
 from grader.labs import TASKS
 from grader.sandbox import run_many
 
-from .helpers import ROOT, script_env
+from .helpers import ROOT, reachable_by_others, script_env
 
 # Ignore every signal that can be ignored, then spin: only SIGKILL stops this.
 IGNORE_SIGNALS = """
@@ -179,3 +179,109 @@ def test_the_cgroup_quota_is_read_in_both_versions(tmp_path, monkeypatch):
     assert limits.memory_limit_mb() <= 600
     (v1 / "cpu.cfs_quota_us").write_text("-1")  # unlimited
     assert limits.cpu_quota() is None
+
+
+# -- files and processes student code could use against a grader that runs as root ----------
+
+needs_root = pytest.mark.skipif(os.geteuid() != 0, reason="needs root, as the sealed grader has")
+
+
+def test_a_worker_file_is_read_only_when_it_is_a_regular_file(tmp_path):
+    from grader.evaluate import BadSnapshotError, load_actor
+    from grader.sandbox import NotAWorkerFileError, read_worker_file
+
+    (tmp_path / "real").write_text("{}")
+    assert read_worker_file(tmp_path / "real") == b"{}"
+    (tmp_path / "link").symlink_to(tmp_path / "real")
+    os.mkfifo(tmp_path / "pipe")  # a reader of a pipe would wait forever: it must not
+    for name in ("link", "pipe", "missing"):
+        with pytest.raises(NotAWorkerFileError):
+            read_worker_file(tmp_path / name)
+    # A policy saved as a link to another file is not the run's policy.
+    with pytest.raises(BadSnapshotError, match="not a file the training process wrote"):
+        load_actor(tmp_path / "link", None, {}, None)
+
+
+@needs_root
+def test_a_worker_file_of_another_user_is_refused(tmp_path, monkeypatch):
+    # A hard link to one of root's files, made by the student in out/, is root's file.
+    from grader.autograder import STUDENT, ensure_user
+    from grader.sandbox import SANDBOX, NotAWorkerFileError, read_worker_file
+
+    account = ensure_user(STUDENT)
+    monkeypatch.setattr(SANDBOX, "user", STUDENT)
+    (tmp_path / "roots").write_text("secret")
+    with pytest.raises(NotAWorkerFileError):
+        read_worker_file(tmp_path / "roots")
+    os.chown(tmp_path / "roots", account.pw_uid, account.pw_gid)
+    assert read_worker_file(tmp_path / "roots") == b"secret"
+
+
+@needs_root
+def test_the_workers_cannot_write_where_the_grader_writes(tmp_path, monkeypatch):
+    from grader.autograder import STUDENT, ensure_user
+    from grader.sandbox import SANDBOX, workspace
+
+    account = ensure_user(STUDENT)
+    monkeypatch.setattr(SANDBOX, "user", STUDENT)
+    with workspace("grader_test_") as (folder, out):
+        probe = (
+            "import os, sys\n"
+            "for target in sys.argv[1:]:\n"
+            "    try:\n"
+            "        os.symlink('/etc/passwd', os.path.join(target, 'planted'))\n"
+            "        print('planted', target)\n"
+            "    except OSError as exc:\n"
+            "        print('refused', target, exc.errno)\n"
+        )
+        with reachable_by_others(folder):
+            ran = subprocess.run(
+                [os.path.realpath(sys.executable), "-I", "-c", probe, str(folder), str(out)],
+                user=account.pw_uid,
+                group=account.pw_gid,
+                capture_output=True,
+                text=True,
+                check=True,
+            )
+        assert f"refused {folder}" in ran.stdout and f"planted {out}" in ran.stdout, ran
+
+
+WATCHERS = """
+import os, time
+# Each watcher keeps a child; when the child dies it forks another at once, and so does the
+# child: killing them one at a time never catches up.
+while True:
+    pid = os.fork()
+    if pid == 0:
+        continue
+    try:
+        os.waitpid(pid, 0)
+    except ChildProcessError:
+        time.sleep(0.001)
+"""
+
+
+@needs_root
+def test_freeze_then_kill_leaves_no_process_of_the_student(tmp_path):
+    from grader.autograder import STUDENT, ensure_user, kill_user_processes, user_processes
+
+    account = ensure_user(STUDENT)
+    assert not user_processes(account.pw_uid)
+    with reachable_by_others():
+        watchers = [
+            subprocess.Popen(
+                [os.path.realpath(sys.executable), "-I", "-c", WATCHERS],
+                user=account.pw_uid,
+                group=account.pw_gid,
+                start_new_session=True,
+            )
+            for _ in range(3)
+        ]
+        deadline = time.monotonic() + 30
+        while len(user_processes(account.pw_uid)) < 6 and time.monotonic() < deadline:
+            time.sleep(0.05)
+    assert kill_user_processes(account.pw_uid) >= 6
+    time.sleep(0.5)
+    assert not user_processes(account.pw_uid)
+    for proc in watchers:
+        proc.wait(timeout=10)

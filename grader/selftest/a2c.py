@@ -20,6 +20,11 @@ _CLIP = "    torch.nn.utils.clip_grad_norm_(ac.parameters(), max_grad_norm)\n"
 
 # Known-wrong: (what it is, [(old, new), ...]). Each must fail at least its MUST_CATCH checks.
 MUTANTS = {
+    "a2c_policy_never_moves": (
+        "Mutant: the update never moves the policy (what the untrained policy plays, at "
+        "every snapshot).",
+        [("    optimizer.step()\n", "")],
+    ),
     "a2c_entropy_sign": (
         "Mutant: the entropy bonus with the wrong sign, a penalty on exploring.",
         [
@@ -87,6 +92,7 @@ MUTANTS = {
 }
 
 MUST_CATCH = {
+    "a2c_policy_never_moves": {"a2c/update/parameters"},
     "a2c_entropy_sign": {"a2c/loss_pi/discrete", "a2c/loss_pi/entropy"},
     "a2c_bootstrap_through_terminal": {"a2c/returns", "a2c/update/parameters"},
     "a2c_no_bootstrap": {"a2c/returns", "a2c/returns/no_ends"},

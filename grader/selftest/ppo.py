@@ -9,6 +9,11 @@ from __future__ import annotations
 
 # Known-wrong: (what it is, [(old, new), ...]). Each must fail at least its MUST_CATCH checks.
 MUTANTS = {
+    "ppo_policy_never_moves": (
+        "Mutant: the update never moves the policy (what the untrained policy plays, at "
+        "every snapshot).",
+        [("        pi_optimizer.step()\n", "")],
+    ),
     "ppo_clip_hardcoded": (
         "Mutant: loss_pi_fn ignores clip_ratio and uses 0.2 (in the clip and the clip fraction).",
         [
@@ -179,6 +184,7 @@ READINGS = {
 }
 
 MUST_CATCH = {
+    "ppo_policy_never_moves": {"ppo/update/parameters"},
     "ppo_clip_hardcoded": {"ppo/loss_pi/clip_ratio_0.1", "ppo/loss_pi/clip_ratio_0.3"},
     "ppo_clipfrac_wrong": {"ppo/pi_info"},
     "ppo_early_stop_wrong_threshold": {"ppo/update/early_stop"},

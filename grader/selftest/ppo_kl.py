@@ -19,6 +19,11 @@ _ADAPT = (
 
 # Known-wrong: (what it is, [(old, new), ...]). Each must fail at least its MUST_CATCH checks.
 MUTANTS = {
+    "ppo_kl_policy_never_moves": (
+        "Mutant: the update never moves the policy (what the untrained policy plays, at "
+        "every snapshot).",
+        [("        pi_optimizer.step()\n", "")],
+    ),
     "ppo_kl_kl_reversed": (
         "Mutant: the reversed KL, KL[π_θ ‖ π_k], in the penalty.",
         [("    kl = kl_divergence(pi_old, pi)\n", "    kl = kl_divergence(pi, pi_old)\n")],
@@ -110,6 +115,7 @@ READINGS = {
 }
 
 MUST_CATCH = {
+    "ppo_kl_policy_never_moves": {"ppo_kl/update/parameters"},
     "ppo_kl_kl_reversed": {"ppo_kl/loss_pi/discrete", "ppo_kl/pi_info"},
     "ppo_kl_sample_kl": {"ppo_kl/loss_pi/discrete", "ppo_kl/loss_pi/gradients"},
     "ppo_kl_kl_not_summed": {"ppo_kl/loss_pi/box"},

@@ -20,6 +20,11 @@ _SURROGATE = "    loss_pi = -torch.min(ratio * adv, clip_adv).mean() - ent_coef 
 
 # Known-wrong: (what it is, [(old, new), ...]). Each must fail at least its MUST_CATCH checks.
 MUTANTS = {
+    "ppo_mb_policy_never_moves": (
+        "Mutant: the update never moves the policy (what the untrained policy plays, at "
+        "every snapshot).",
+        [("            optimizer.step()\n", "")],
+    ),
     "ppo_mb_no_adv_norm": (
         "Mutant: the advantages are not normalised.",
         [(_NORM, "")],
@@ -91,6 +96,7 @@ MUTANTS = {
 }
 
 MUST_CATCH = {
+    "ppo_mb_policy_never_moves": {"ppo_mb/update/parameters"},
     "ppo_mb_no_adv_norm": {"ppo_mb/loss_pi/discrete", "ppo_mb/loss_pi/box"},
     "ppo_mb_adv_norm_whole_rollout": {"ppo_mb/loss_pi/discrete", "ppo_mb/update/parameters"},
     "ppo_mb_entropy_sign": {"ppo_mb/loss_pi/entropy"},

@@ -19,6 +19,11 @@ _LOOP = (
 
 # Known-wrong: (what it is, [(old, new), ...]). Each must fail at least its MUST_CATCH checks.
 MUTANTS = {
+    "reinforce_policy_never_moves": (
+        "Mutant: the update never moves the policy (what the untrained policy plays, at "
+        "every snapshot).",
+        [("    pi_optimizer.step()\n", "")],
+    ),
     "reinforce_not_to_go": (
         "Mutant: every step weighed by its whole episode's return, not the return to go.",
         [
@@ -64,6 +69,7 @@ MUTANTS = {
 }
 
 MUST_CATCH = {
+    "reinforce_policy_never_moves": {"reinforce/update/parameters"},
     "reinforce_not_to_go": {"reinforce/returns", "reinforce/update/parameters"},
     "reinforce_discount_twice": {"reinforce/returns", "reinforce/returns/gamma"},
     "reinforce_across_episodes": {"reinforce/returns"},

@@ -27,6 +27,11 @@ _KL = (
 
 # Known-wrong: (what it is, [(old, new), ...]). Each must fail at least its MUST_CATCH checks.
 MUTANTS = {
+    "trpo_policy_never_moves": (
+        "Mutant: the update never moves the policy (what the untrained policy plays, at "
+        "every snapshot).",
+        [("    step = torch.sqrt(2 * delta / (x @ fvp(x))) * x\n", "    step = 0 * x\n")],
+    ),
     "trpo_gradient_sign": (
         "Mutant: g taken as the loss's gradient, so the step goes downhill in L.",
         [
@@ -77,6 +82,7 @@ MUTANTS = {
 }
 
 MUST_CATCH = {
+    "trpo_policy_never_moves": {"trpo/update/parameters"},
     "trpo_gradient_sign": {"trpo/update/parameters", "trpo/update/logged"},
     "trpo_no_damping": {"trpo/fvp/fisher", "trpo/fvp/away"},
     "trpo_step_without_sqrt": {"trpo/update/parameters", "trpo/update/logged"},

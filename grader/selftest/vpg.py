@@ -9,6 +9,11 @@ from __future__ import annotations
 
 # Known-wrong: (what it is, [(old, new), ...]). Each must fail at least its MUST_CATCH checks.
 MUTANTS = {
+    "vpg_policy_never_moves": (
+        "Mutant: the update never moves the policy (what the untrained policy plays, at "
+        "every snapshot).",
+        [("    pi_optimizer.step()\n", "")],
+    ),
     "vpg_logp_detached": (
         "Mutant: logp detached, so the policy loss carries no gradient.",
         [
@@ -90,6 +95,7 @@ READINGS = {
 }
 
 MUST_CATCH = {
+    "vpg_policy_never_moves": {"vpg/update/parameters"},
     "vpg_logp_detached": {"vpg/loss_pi/graph"},
     "vpg_no_minus": {"vpg/loss_pi/discrete", "vpg/loss_pi/gradients"},
     "vpg_no_zero_grad": {"vpg/update/parameters"},
