@@ -315,7 +315,12 @@ def report(measured: dict) -> str:
     return "\n".join(lines)
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    import argparse
+
+    argparse.ArgumentParser(
+        prog="python -m grader.portability", description=__doc__.splitlines()[0]
+    ).parse_args(argv)
     measured = measure()
     OUT.write_text(json.dumps(measured, indent=1, sort_keys=True) + "\n")
     print(report(measured))

@@ -68,8 +68,10 @@ def as_run(command: str, copy: Path) -> str | None:
         )
     if len(words) == 2 or (words[1] == "-m" and len(words) == 3 and tool == "spinup_lite.plot"):
         words.append("--help")  # a tool named in the text
-    elif tool.startswith("benchmarks/"):
+    elif tool.startswith("benchmarks/") or tool in ("grader.reference_cpu", "grader.portability"):
         words.append("--help")  # measurements of minutes: README's Numbers section
+    elif "--verify" in words:
+        words[words.index("--verify")] = "--help"  # retrains every lab's first epochs
     elif tool == "train.py":
         words += shlex.split(TRAIN_SMALL) + ([] if "--impl" in words else ["--impl", "solutions"])
         words.append("--overwrite")
