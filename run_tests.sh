@@ -6,4 +6,5 @@ scripts/setup.sh
 .venv/bin/ruff check .
 .venv/bin/ruff format --check .
 # --durations: the slowest tests, at the end of the log, to keep the suite within CI's time.
-MPLBACKEND=Agg .venv/bin/python -m pytest -n 2 --durations=25 "$@"
+# --dist loadgroup: the tests marked with one xdist_group run on one worker (tests/helpers.py).
+MPLBACKEND=Agg .venv/bin/python -m pytest -n 2 --dist loadgroup --durations=25 "$@"

@@ -9,7 +9,14 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
+
+# The tests that run processes as the autograder's unprivileged user run on one pytest worker,
+# one after another (run_tests.sh: --dist loadgroup): the sealed autograder kills every process
+# of that user when it is done, which would kill another test's processes in the middle.
+as_the_student = pytest.mark.xdist_group("the_student_user")
 
 # Small settings so that a whole training run takes a second or two.
 TINY = [

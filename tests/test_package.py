@@ -20,7 +20,7 @@ from grader.notebook import NOTEBOOKS
 from spinup_lite.algos import LABS
 from tools.solution_markers import split_regions
 
-from .helpers import ROOT, reachable_by_others, run_script
+from .helpers import ROOT, as_the_student, reachable_by_others, run_script
 
 
 @pytest.fixture(scope="module")
@@ -195,6 +195,7 @@ def run_autograder(root: Path) -> dict:
     return json.loads((root / "results" / "results.json").read_text())
 
 
+@as_the_student
 def test_the_sealed_autograder_grades_the_reference_fully(sealed_autograder):
     (sealed_autograder / "submission").mkdir()
     (sealed_autograder / "submission" / "vpg.py").write_text(
@@ -207,6 +208,7 @@ def test_the_sealed_autograder_grades_the_reference_fully(sealed_autograder):
         assert not mode & (stat.S_IRGRP | stat.S_IROTH), secret
 
 
+@as_the_student
 def test_hostile_code_keeps_an_honest_score_in_the_sealed_autograder(sealed_autograder):
     root = sealed_autograder
     results = root / "results" / "results.json"
@@ -293,6 +295,7 @@ if os.fork() == 0:
 """
 
 
+@as_the_student
 def test_planted_links_and_fork_on_kill_watchers_change_nothing(sealed_autograder):
     root = sealed_autograder
     expected = root / "source" / "grader" / "data" / "expected.json"
@@ -374,6 +377,7 @@ def loss_v_fn(data, ac):
 """
 
 
+@as_the_student
 def test_a_link_in_the_upload_is_not_followed(sealed_autograder):
     root = sealed_autograder
     expected = root / "source" / "grader" / "data" / "expected.json"

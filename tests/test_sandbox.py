@@ -14,7 +14,7 @@ from grader.grade import grade
 from grader.labs import TASKS
 from grader.sandbox import run_many
 
-from .helpers import ROOT, reachable_by_others, script_env
+from .helpers import ROOT, as_the_student, reachable_by_others, script_env
 
 # Ignore every signal that can be ignored, then spin: only SIGKILL stops this.
 IGNORE_SIGNALS = """
@@ -203,6 +203,7 @@ def test_a_worker_file_is_read_only_when_it_is_a_regular_file(tmp_path):
 
 
 @needs_root
+@as_the_student
 def test_a_worker_file_of_another_user_is_refused(tmp_path, monkeypatch):
     # A hard link to one of root's files, made by the student in out/, is root's file.
     from grader.autograder import STUDENT, ensure_user
@@ -218,6 +219,7 @@ def test_a_worker_file_of_another_user_is_refused(tmp_path, monkeypatch):
 
 
 @needs_root
+@as_the_student
 def test_the_workers_cannot_write_where_the_grader_writes(tmp_path, monkeypatch):
     from grader.autograder import STUDENT, ensure_user
     from grader.sandbox import SANDBOX, workspace
@@ -262,6 +264,7 @@ while True:
 
 
 @needs_root
+@as_the_student
 def test_freeze_then_kill_leaves_no_process_of_the_student(tmp_path):
     from grader.autograder import STUDENT, ensure_user, kill_user_processes, user_processes
 
