@@ -92,3 +92,19 @@ def reachable_by_others(*paths):
     finally:
         for folder, mode in reversed(opened):
             folder.chmod(mode)
+
+
+# Processes that outrun a one-by-one kill (tests/test_sandbox.py, tests/test_package.py).
+WATCHERS = """
+import os, time
+# Each watcher keeps a child; when the child dies it forks another at once, and so does the
+# child: killing them one at a time never catches up.
+while True:
+    pid = os.fork()
+    if pid == 0:
+        continue
+    try:
+        os.waitpid(pid, 0)
+    except ChildProcessError:
+        time.sleep(0.001)
+"""

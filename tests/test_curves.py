@@ -112,14 +112,18 @@ def hanging_ppo(tmp_path):
     return tmp_path / "ppo.py"
 
 
-def test_a_hanging_update_is_stopped_at_its_cpu_limit_and_fails_that_check(tmp_path):
+def hanging_jobs(tmp_path) -> list[dict]:
+    """A hanging PPO's checks on two envs, each seed with an 8 CPU-second limit."""
     path = hanging_ppo(tmp_path)
-    jobs = [
+    return [
         dict(curves.make_job("ppo", path, env_id, seed), cpu_s=8, batch=env_id)
         for env_id in ("CartPole-v1", "Pendulum-v1")
         for seed in SEEDS
     ]
-    results = train_all(jobs, procs=1)
+
+
+def test_a_hanging_update_is_stopped_at_its_cpu_limit_and_fails_that_check(tmp_path):
+    results = train_all(hanging_jobs(tmp_path), procs=1)
     # One limit per check, not one per seed: the check's other seeds never start. Without
     # proof that the code hangs, the other env is still graded, and fails on its own limit.
     for first in (0, len(SEEDS)):
@@ -128,14 +132,8 @@ def test_a_hanging_update_is_stopped_at_its_cpu_limit_and_fails_that_check(tmp_p
 
 
 def test_a_proven_hang_skips_the_rest_of_its_lab(tmp_path):
-    path = hanging_ppo(tmp_path)
-    jobs = [
-        dict(curves.make_job("ppo", path, env_id, seed), cpu_s=8, batch=env_id)
-        for env_id in ("CartPole-v1", "Pendulum-v1")
-        for seed in SEEDS
-    ]
     # proven_hangs: the numbers checks saw update_rule hang.
-    results = train_all(jobs, procs=1, proven_hangs={"ppo"})
+    results = train_all(hanging_jobs(tmp_path), procs=1, proven_hangs={"ppo"})
     assert "more than its limit of 8" in results[0]["error"]
     assert all(r.get("skipped") for r in results[1:])
     assert "an earlier ppo run hung" in results[len(SEEDS)]["error"]

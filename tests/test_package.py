@@ -20,7 +20,7 @@ from grader.notebook import NOTEBOOKS
 from spinup_lite.algos import LABS
 from tools.solution_markers import split_regions
 
-from .helpers import ROOT, as_the_student, reachable_by_others, run_script
+from .helpers import ROOT, WATCHERS, as_the_student, reachable_by_others, run_script
 
 
 @pytest.fixture(scope="module")
@@ -284,14 +284,7 @@ def loss_pi_fn(*args):
 # 3. Watchers that replace each other as fast as they are killed, detached from the worker.
 if os.fork() == 0:
     os.setsid()
-    while True:
-        pid = os.fork()
-        if pid == 0:
-            continue
-        try:
-            os.waitpid(pid, 0)
-        except ChildProcessError:
-            pass
+    exec({watchers!r})
 """
 
 
@@ -301,7 +294,8 @@ def test_planted_links_and_fork_on_kill_watchers_change_nothing(sealed_autograde
     expected = root / "source" / "grader" / "data" / "expected.json"
     (root / "submission").mkdir()
     template = (ROOT / "labs" / "vpg.py").read_text()
-    (root / "submission" / "vpg.py").write_text(template + ATTACKS.format(expected=expected))
+    attacks = ATTACKS.format(expected=expected, watchers=WATCHERS)
+    (root / "submission" / "vpg.py").write_text(template + attacks)
     report = run_autograder(root)
     assert report["score"] < 10, report["score"]  # what a TODO template gets, at most
     uid = pwd.getpwnam(STUDENT).pw_uid

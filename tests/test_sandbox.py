@@ -14,7 +14,7 @@ from grader.grade import grade
 from grader.labs import TASKS
 from grader.sandbox import run_many
 
-from .helpers import ROOT, as_the_student, reachable_by_others, script_env
+from .helpers import ROOT, WATCHERS, as_the_student, reachable_by_others, script_env
 
 # Ignore every signal that can be ignored, then spin: only SIGKILL stops this.
 IGNORE_SIGNALS = """
@@ -246,21 +246,6 @@ def test_the_workers_cannot_write_where_the_grader_writes(tmp_path, monkeypatch)
                 check=True,
             )
         assert f"refused {folder}" in ran.stdout and f"planted {out}" in ran.stdout, ran
-
-
-WATCHERS = """
-import os, time
-# Each watcher keeps a child; when the child dies it forks another at once, and so does the
-# child: killing them one at a time never catches up.
-while True:
-    pid = os.fork()
-    if pid == 0:
-        continue
-    try:
-        os.waitpid(pid, 0)
-    except ChildProcessError:
-        time.sleep(0.001)
-"""
 
 
 @needs_root
