@@ -36,6 +36,7 @@ import traceback
 from pathlib import Path
 
 from .grade import DEFAULT_LABS, grade, write_reports
+from .limits import processes
 from .notebook import NOTEBOOKS
 from .sandbox import SANDBOX
 
@@ -89,16 +90,7 @@ def give_to(folder: Path, account: pwd.struct_passwd) -> None:
 def user_processes(uid: int) -> set[int]:
     """The pids of every live process that ``uid`` owns (a zombie, dead and waiting for its
     parent to reap it, runs nothing)."""
-    pids = set()
-    for entry in Path("/proc").iterdir():
-        try:
-            if entry.name.isdigit() and entry.stat().st_uid == uid:
-                stat = (entry / "stat").read_text()
-                if stat[stat.rfind(")") + 2] not in "ZX":
-                    pids.add(int(entry.name))
-        except OSError:  # it ended while we looked
-            continue
-    return pids
+    return {pid for pid, owner, fields in processes() if owner == uid and fields[0] not in "ZX"}
 
 
 def _signal_all(pids, sig) -> None:

@@ -67,6 +67,15 @@ class Check:
     judge: object = field(repr=False)  # (student outputs, expected outputs, check) -> Result
 
 
+def passes(check: Check, results: dict, expected: dict) -> bool:
+    """Whether ``check`` passes ``results`` judged against ``expected``; False where it cannot
+    read them (a mutant's outputs, or a student's, may lack what it reads)."""
+    try:
+        return check.judge(results, expected, check).passed
+    except Exception:  # noqa: BLE001 - any output that cannot be read does not pass
+        return False
+
+
 def _outputs(results, task_id):
     r = results.get(task_id, {"error": "not run"})
     return r.get("outputs"), r.get("error")

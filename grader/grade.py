@@ -9,7 +9,7 @@ from pathlib import Path
 
 from spinup_lite.algos import LABS as REGISTERED
 
-from .checks import Check, Result
+from .checks import Check, Result, passes
 from .curves import CURVE_CHECKS, SEEDS, grade_curves, lab_envs
 from .labs import CHECKS, TASKS
 from .notebook import NOTEBOOK_CHECKS, NOTEBOOKS, grade_notebook
@@ -84,15 +84,9 @@ def name_the_mistake(check: Check, results: dict, mistakes: dict) -> str:
     by_name = {c.name: c for c in CHECKS}
 
     def fits(mutant) -> bool:
-        if check.name not in mutant["checks"]:
-            return False
-        for name in mutant["checks"]:
-            try:
-                if not by_name[name].judge(results, mutant["outputs"], by_name[name]).passed:
-                    return False
-            except Exception:  # noqa: BLE001 - the student's outputs may lack what it reads
-                return False
-        return True
+        return check.name in mutant["checks"] and all(
+            passes(by_name[name], results, mutant["outputs"]) for name in mutant["checks"]
+        )
 
     fitting = [mutant for mutant in mistakes.values() if fits(mutant)]
     if len(fitting) != 1:

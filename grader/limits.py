@@ -137,6 +137,22 @@ def die_with_parent(parent_pid: int) -> None:
 _TICKS = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
 
 
+def processes():
+    """``(pid, owner's uid, stat fields)`` of every process in /proc, skipping those that end
+    while it looks. The fields are those after the command name (which is in parentheses
+    and may hold spaces): state ppid pgrp session ... utime stime cutime cstime, i.e. the
+    fields 3, 4, ... of proc(5), from index 0."""
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            uid = entry.stat().st_uid
+            stat = (entry / "stat").read_text()
+        except OSError:  # it ended while we looked
+            continue
+        yield int(entry.name), uid, stat[stat.rfind(")") + 2 :].split()
+
+
 def session_cpu_seconds(sid: int) -> float | None:
     """The CPU seconds (user and system) used so far by every process of session ``sid``,
     including the children they have reaped; None where /proc cannot say (not Linux).
@@ -144,22 +160,12 @@ def session_cpu_seconds(sid: int) -> float | None:
     A training run's limit is counted in this, not in wall-clock time, so that a machine
     loaded by other work slows the run without failing it.
     """
-    proc = Path("/proc")
-    if not (proc / "self" / "stat").exists():
+    if not Path("/proc/self/stat").exists():
         return None
-    ticks = 0
-    for entry in proc.iterdir():
-        if not entry.name.isdigit():
-            continue
-        try:
-            stat = (entry / "stat").read_text()
-        except OSError:  # it ended while we looked
-            continue
-        # Fields after the command name, which is in parentheses and may hold spaces:
-        # state ppid pgrp session ... utime(14) stime cutime cstime (1-based, as in proc(5)).
-        fields = stat[stat.rfind(")") + 2 :].split()
-        if int(fields[3]) == sid:
-            ticks += sum(int(f) for f in fields[11:15])
+    # session is field 6 of proc(5); utime, stime, cutime, cstime are 14-17.
+    ticks = sum(
+        sum(int(f) for f in fields[11:15]) for _, _, fields in processes() if int(fields[3]) == sid
+    )
     return ticks / _TICKS
 
 

@@ -25,7 +25,7 @@ import torch
 
 from grader import notebook
 from grader.cases import build_cases
-from grader.checks import V, checks_table, what_checks_read
+from grader.checks import V, checks_table, passes, what_checks_read
 from grader.implementations import materialise
 from grader.labs import CHECKS, TASKS
 from grader.sandbox import ROOT, run_many
@@ -100,7 +100,7 @@ def mistake_outputs(ran: dict | None = None) -> dict:
             if c.lab == lab and c.visibility == V and all(t in outputs for t in c.tasks)
         ]
         as_student = {tid: {"outputs": o} for tid, o in outputs.items()}
-        judged = [c for c in readable if _passes(c, as_student, outputs)]
+        judged = [c for c in readable if passes(c, as_student, outputs)]
         out.setdefault(lab, {})[name] = {
             "mistake": what.removeprefix("Mutant: "),
             "checks": [c.name for c in judged],
@@ -121,7 +121,7 @@ def fingerprints(ran: dict, mistakes: dict, expected: dict) -> dict[str, int]:
         for check in CHECKS:
             if check.lab != lab or check.visibility != V:
                 continue
-            if _passes(check, results, expected[lab]):
+            if passes(check, results, expected[lab]):
                 continue
             said = name_the_mistake(check, results, mistakes[lab])
             own = what.removeprefix("Mutant: ")
@@ -136,14 +136,6 @@ def fingerprint_line(counts: dict[str, int]) -> str:
         f"the mutant's own mistake in {counts['own']}, names none in {counts['unnamed']}, and "
         f"names another mutant's in {counts['other']}."
     )
-
-
-def _passes(check, results: dict, expected: dict) -> bool:
-    """Whether ``check`` passes ``results`` against ``expected`` (False where it cannot read)."""
-    try:
-        return check.judge(results, expected, check).passed
-    except (KeyError, TypeError, IndexError):
-        return False
 
 
 def _run_edits(named: dict, tmp: Path, which: str) -> dict[str, dict]:

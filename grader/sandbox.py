@@ -360,7 +360,8 @@ class _LabRun:
             "was too busy (tell your instructor)",
         }[self.stopped]
         if not self.imported:
-            return f"your file {took} to import and was stopped"
+            importing = "to import" if self.stopped == "cpu" else "while it was imported,"
+            return f"your file {took} {importing} and was stopped"
         where = self.stack[-1] if self.stack else "your code"
         if self.stack and self.stopped != "wall":  # the machine's fault is not a hang
             self.hung[where] = (
