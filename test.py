@@ -21,6 +21,7 @@ import sys
 
 import numpy as np
 
+from spinup_lite.cli import add_bool_flag
 from spinup_lite.runs import (
     describe_policy,
     find_run,
@@ -54,21 +55,21 @@ def main(argv=None) -> int:
         "--test_seed", type=int, default=0, help="seeds the test episodes and their actions"
     )
     parser.add_argument("--episodes", type=int, default=5, help="how many episodes")
-    parser.add_argument(
+    add_bool_flag(
+        parser,
         "--best",
-        action="store_true",
-        help="load model_best.pt, the policy of the epoch with the highest AverageEpRet",
+        False,
+        "load model_best.pt, the policy of the epoch with the highest AverageEpRet",
     )
-    parser.add_argument(
+    add_bool_flag(
+        parser,
         "--deterministic",
-        action="store_true",
-        help="take the most likely action (the mean, for Gaussian policies)",
+        False,
+        "take the most likely action (the mean, for Gaussian policies)",
     )
-    parser.add_argument("--render", action="store_true", help="show the episodes in a window")
-    parser.add_argument(
-        "--video",
-        action="store_true",
-        help="record the episodes as .mp4 into <run>/videos (needs moviepy)",
+    add_bool_flag(parser, "--render", False, "show the episodes in a window")
+    add_bool_flag(
+        parser, "--video", False, "record the episodes as .mp4 into <run>/videos (needs moviepy)"
     )
     parser.add_argument("--data_dir", default="data", help="where experiment folders are")
     args = parser.parse_args(argv)

@@ -20,6 +20,7 @@ from spinup_lite.actor_critic import ACTIVATIONS
 from spinup_lite.algos import LABS, get_lab, train
 from spinup_lite.algos.common import epoch_layout
 from spinup_lite.algos.lab import LOOP_SETTINGS, LabContractError
+from spinup_lite.cli import add_bool_flag
 from spinup_lite.envs import VECTOR_MODES, UnknownEnvError, make_env, resolve_env_id
 from spinup_lite.impl import (
     ImplError,
@@ -104,13 +105,15 @@ def build_parser() -> argparse.ArgumentParser:
         "reference), or a folder holding <algo>.py",
     )
     parser.add_argument("--data_dir", default="data", help="where experiment folders go")
-    parser.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace an existing run folder instead of stopping",
+    add_bool_flag(
+        parser, "--overwrite", False, "replace an existing run folder instead of stopping"
     )
-    parser.add_argument(
-        "--no_plot", action="store_true", help="don't save or show the learning curve at the end"
+    add_bool_flag(
+        parser,
+        "--no_plot",
+        False,
+        "don't save or show the learning curve at the end",
+        negation=False,
     )
     parser.add_argument(
         "--progress",
@@ -119,10 +122,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="what the console shows each epoch: Spinning Up's table, or one line with the "
         "last AverageEpRet and the time left (progress.txt gets the table either way)",
     )
-    parser.add_argument(
+    add_bool_flag(
+        parser,
         "--tensorboard",
-        action="store_true",
-        help="also write every column of the table to <run>/tb for TensorBoard "
+        False,
+        "also write every column of the table to <run>/tb for TensorBoard "
         "(tensorboard --logdir data)",
     )
     add_setting_flags(parser)
@@ -141,16 +145,7 @@ def add_setting_flags(parser) -> None:
             if name in lab.settings
         ]
         text = f"{s.help} (default: {s.default}" + "".join(f"; {o}" for o in own) + ")"
-        # SUPPRESS: a flag that was not given takes the chosen lab's default (parse_args).
-        if isinstance(s.default, bool):  # --norm_obs turns it on, --no-norm_obs off
-            loop.add_argument(
-                f"--{name}", action=argparse.BooleanOptionalAction, default=argparse.SUPPRESS,
-                help=text,
-            )  # fmt: skip
-        else:
-            loop.add_argument(
-                f"--{name}", type=type(s.default), default=argparse.SUPPRESS, help=text
-            )
+        add_setting_flag(loop, name, s.default, text)
     own = parser.add_argument_group("settings of some labs (each lab's default in brackets)")
     uses: dict[str, list] = {}
     for lab in LABS.values():
@@ -164,14 +159,21 @@ def add_setting_flags(parser) -> None:
             if len(helps) == 1
             else "; ".join(f"{lab}: {s.help}" for lab, s in by_lab)
         )
-        defaults = ", ".join(f"{lab} {s.default:g}" for lab, s in by_lab)
-        # SUPPRESS: a flag that was not given takes the chosen lab's own default.
-        own.add_argument(
-            f"--{name}",
-            type=type(by_lab[0][1].default),
-            default=argparse.SUPPRESS,
-            help=f"{text} [{defaults}]",
+        defaults = ", ".join(
+            f"{lab} {s.default}" if isinstance(s.default, bool) else f"{lab} {s.default:g}"
+            for lab, s in by_lab
         )
+        add_setting_flag(own, name, by_lab[0][1].default, f"{text} [{defaults}]")
+
+
+def add_setting_flag(group, name: str, default, text: str) -> None:
+    """``--name``, read as the default's type: a yes/no setting takes --x, --x False and
+    --no-x (spinup_lite.cli.add_bool_flag). SUPPRESS: a flag that was not given takes the
+    chosen lab's own default (parse_args)."""
+    if isinstance(default, bool):
+        add_bool_flag(group, f"--{name}", argparse.SUPPRESS, text)
+    else:
+        group.add_argument(f"--{name}", type=type(default), default=argparse.SUPPRESS, help=text)
 
 
 def run_dir(args) -> str:

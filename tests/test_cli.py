@@ -1,5 +1,6 @@
 """train.py's and test.py's error paths: each gives a clear message and loses nothing."""
 
+import json
 import os
 import signal
 import subprocess
@@ -8,6 +9,9 @@ import time
 
 import pytest
 import torch
+
+import train
+from spinup_lite.algos import LABS, get_lab
 
 from .helpers import ROOT, TINY, run_script, script_env
 
@@ -246,3 +250,63 @@ def test_a_handout_without_solutions_is_not_told_to_use_them(tmp_path, monkeypat
     monkeypatch.setattr(impl, "ROOT", tmp_path)  # a copy with no solutions/ folder
     message = impl.unfinished_message(lab, impl.unfinished("vpg", lab), "vpg")
     assert "still TODO" in message and "--impl solutions" not in message
+
+
+# Every spelling of a yes/no flag, and the value it means.
+BOOL_SPELLINGS = [
+    (["--{x}"], True),
+    (["--no-{x}"], False),
+    (["--{x}", "False"], False),
+    (["--{x}", "True"], True),
+    (["--{x}=false"], False),
+    (["--{x}", "0"], False),
+    (["--{x}", "1"], True),
+    (["--{x}", "no"], False),
+    (["--{x}", "yes"], True),
+]
+
+
+def _bool_settings():
+    return [
+        (lab.name, name, s.default)
+        for lab in LABS.values()
+        for name, s in lab.all_settings().items()
+        if isinstance(s.default, bool)
+    ]
+
+
+@pytest.mark.parametrize(("lab", "name", "default"), _bool_settings())
+def test_every_bool_setting_of_every_lab_takes_every_spelling(lab, name, default):
+    base = ["--env", "Pendulum-v1", "--algo", lab, "--exp_name", "x"]
+
+    def trained_with(*flags):  # what the training loop gets
+        given = train.algo_kwargs(train.parse_args([*base, *flags]))
+        return get_lab(lab).resolve({k: v for k, v in given.items() if k == name})[name]
+
+    assert trained_with() is default
+    for spelling, value in BOOL_SPELLINGS:
+        assert trained_with(*(word.format(x=name) for word in spelling)) is value, spelling
+
+
+def test_a_bool_flag_refuses_other_words_and_names_the_accepted_ones(capsys):
+    with pytest.raises(SystemExit):
+        train.parse_args(["--env", "Pendulum-v1", "--algo", "ppo_mb", "--exp_name", "x",
+                          "--clip_vloss", "maybe"])  # fmt: skip
+    err = capsys.readouterr().err
+    assert "--clip_vloss" in err and "'maybe'" in err and "True or False" in err
+
+
+def test_the_scripts_own_bool_flags_take_a_value_too():
+    base = ["--env", "CartPole-v1", "--algo", "ppo", "--exp_name", "x"]
+    args = train.parse_args([*base, "--overwrite", "False", "--tensorboard", "--no_plot", "1"])
+    assert (args.overwrite, args.tensorboard, args.no_plot) == (False, True, True)
+
+
+def test_clip_vloss_false_trains_with_clip_vloss_off(workdir):
+    run_script(TRAIN, "--env", "Pendulum-v1", "--algo", "ppo_mb", "--exp_name", "nv",
+               "--impl", "solutions", "--no_plot", "--clip_vloss", "False", "--norm_obs", "False",
+               "--steps_per_epoch", "256", "--epochs", "1", "--update_epochs", "1",
+               cwd=workdir, check=0)  # fmt: skip
+    config = json.loads((workdir / "data" / "nv" / "nv_s0" / "config.json").read_text())
+    assert config["clip_vloss"] is False and config["norm_obs"] is False
+    assert config["norm_reward"] is True  # the lab's default, not given
