@@ -10,7 +10,7 @@ python test.py --exp_name first_exp_ppo
 python test.py --exp_name first_exp_ppo --episodes 10 --deterministic
 python test.py --exp_name first_exp_ppo --best            # the epoch with the best AverageEpRet
 python test.py --exp_name first_exp_ppo --render          # opens a window
-python test.py --exp_name first_exp_ppo --video           # writes an .mp4 into the run folder
+python test.py --exp_name first_exp_ppo --video           # one .mp4 per episode, into <run>/videos/
 """
 
 from __future__ import annotations

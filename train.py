@@ -5,7 +5,9 @@
     python train.py --env CartPole-v1 --algo ppo --exp_name ref --impl solutions
 
 Everything goes to data/<exp_name>/<exp_name>_s<seed>/: progress.txt (one
-row per epoch), config.json, model.pt and learning_curve.png.
+row per epoch), config.json, model.pt (the last epoch's policy), model_best.pt
+(the policy of the epoch with the highest AverageEpRet), learning_curve.png
+(unless --no_plot) and, with --tensorboard, tb/.
 """
 
 from __future__ import annotations
@@ -15,6 +17,7 @@ import os
 import re
 import shutil
 import sys
+from dataclasses import dataclass
 
 from spinup_lite.actor_critic import ACTIVATIONS
 from spinup_lite.algos import LABS, get_lab, train
@@ -44,12 +47,27 @@ def parse_hidden_sizes(words: list[str]) -> list[int]:
     return sizes
 
 
+H = "hidden_sizes"
+
+
+def lab_defaults(of) -> str:
+    """``of(lab)`` for most labs, then the labs that differ: "32 32; ppo_mb 64 64"."""
+    values = [str(of(lab)) for lab in LABS.values()]
+    most = max(set(values), key=values.count)
+    return most + "".join(f"; {n} {v}" for n, v in zip(LABS, values) if v != most)
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         description="Train a lab's algorithm on a Gymnasium environment, Spinning Up style.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
-    parser.add_argument("--env", required=True, help="Gymnasium id, e.g. CartPole-v1")
+    parser.add_argument(
+        "--env",
+        required=True,
+        help="Gymnasium id, e.g. CartPole-v1; the lab sheet's old ids (LunarLander-v2, "
+        "Pendulum-v0, ...) are mapped to today's, with a notice",
+    )
     parser.add_argument(
         "--algo",
         required=True,
@@ -63,7 +81,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         default=argparse.SUPPRESS,
         help="hidden layer widths of actor and critic: --hid 64 64 or --hid [64,64] "
-        "(default: the lab's; 32 32 for most)",
+        f"(default: {lab_defaults(lambda lab: ' '.join(map(str, lab.network_defaults()[H])))})",
     )
     parser.add_argument(
         "--act",
@@ -88,8 +106,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--num_envs",
         type=int,
         help="copies of the env each process steps together, acting on all of them at once "
-        "(Gymnasium's vector envs); steps_per_epoch is split among them (default: the lab's, "
-        "1 for most)",
+        "(Gymnasium's vector envs); steps_per_epoch is split among them "
+        f"(default: {lab_defaults(lambda lab: lab.num_envs)})",
     )
     parser.add_argument(
         "--vector",
@@ -135,35 +153,53 @@ def build_parser() -> argparse.ArgumentParser:
 
 def add_setting_flags(parser) -> None:
     """One flag per setting of the loop and of every lab, with each lab's default in its help."""
-    loop = parser.add_argument_group(
-        "settings of every lab (Spinning Up's defaults, unless a lab has its own)"
-    )
+    groups = {
+        "loop": parser.add_argument_group(
+            "settings of every lab (Spinning Up's defaults, unless a lab has its own)"
+        ),
+        "lab": parser.add_argument_group("settings of some labs (each lab's default given)"),
+    }
+    for row in setting_rows():
+        add_setting_flag(
+            groups[row.group], row.name, row.default, f"{row.help} (default: {row.defaults})"
+        )
+
+
+@dataclass(frozen=True)
+class SettingRow:
+    """One setting as train.py offers it: its flag's help, and its default for each lab."""
+
+    name: str
+    group: str  # "loop": every lab has it; "lab": only some labs do
+    default: float | int | bool  # what its flag's type follows
+    defaults: str  # "0.97; ppo_mb 0.95", or "ppo 0.2, ppo_mb 0.2"
+    help: str
+
+
+def show(value) -> str:
+    return str(value) if isinstance(value, bool) else f"{value:g}"
+
+
+def setting_rows() -> list[SettingRow]:
+    """Every setting of the loop, then every lab's own: what the flags and README's flag
+    table (python -m tools.make_docs) both say."""
+    rows = []
     for name, s in LOOP_SETTINGS.items():
-        own = [
-            f"{lab.name} {lab.settings[name].default}"
-            for lab in LABS.values()
-            if name in lab.settings
-        ]
-        text = f"{s.help} (default: {s.default}" + "".join(f"; {o}" for o in own) + ")"
-        add_setting_flag(loop, name, s.default, text)
-    own = parser.add_argument_group("settings of some labs (each lab's default in brackets)")
+        own = [f"; {lab.name} {show(lab.settings[name].default)}" for lab in LABS.values()
+               if name in lab.settings]  # fmt: skip
+        rows.append(SettingRow(name, "loop", s.default, show(s.default) + "".join(own), s.help))
     uses: dict[str, list] = {}
     for lab in LABS.values():
         for name, s in lab.settings.items():
-            if name not in LOOP_SETTINGS:  # a lab's own default for one: in the loop's group
+            if name not in LOOP_SETTINGS:  # a lab's own default for one: in the loop's row
                 uses.setdefault(name, []).append((lab.name, s))
     for name, by_lab in uses.items():
         helps = {s.help for _, s in by_lab}
-        text = (
-            by_lab[0][1].help
-            if len(helps) == 1
-            else "; ".join(f"{lab}: {s.help}" for lab, s in by_lab)
-        )
-        defaults = ", ".join(
-            f"{lab} {s.default}" if isinstance(s.default, bool) else f"{lab} {s.default:g}"
-            for lab, s in by_lab
-        )
-        add_setting_flag(own, name, by_lab[0][1].default, f"{text} [{defaults}]")
+        text = by_lab[0][1].help if len(helps) == 1 else "; ".join(
+            f"{lab}: {s.help}" for lab, s in by_lab)  # fmt: skip
+        defaults = ", ".join(f"{lab} {show(s.default)}" for lab, s in by_lab)
+        rows.append(SettingRow(name, "lab", by_lab[0][1].default, defaults, text))
+    return rows
 
 
 def add_setting_flag(group, name: str, default, text: str) -> None:

@@ -32,6 +32,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks import record  # noqa: E402
+from grader.grade import DEFAULT_LABS, LABS  # noqa: E402
 from grader.implementations import materialise  # noqa: E402
 from grader.selftest import MUTANTS  # noqa: E402
 from spinup_lite.mpi import find_mpiexec  # noqa: E402
@@ -84,12 +86,25 @@ def env() -> dict:
     return dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
 
 
-def one_core(tmp: Path) -> None:
-    cmd = ["taskset", "-c", "0", sys.executable, "-m", "grader", "--submission", "solutions"]
-    wall, peak, done = measure([*cmd, "--out", str(tmp / "r.json")], env=env())
-    total = done.stdout.strip().splitlines()[-2] if done.stdout.strip() else "?"
-    print(f"one core, full grading of the reference: {wall:.0f} s ({total}); at half a CPU about")
-    print(f"  {2 * wall:.0f} s. Peak memory of the process tree: {peak:.0f} MB. {GRADESCOPE}.")
+def one_core(tmp: Path, labs=None) -> None:
+    """Full grading of the reference on one core: the default labs as one submission, or
+    each of ``labs`` on its own."""
+    figures, said = {}, []
+    for group in [[lab] for lab in labs] if labs else [list(DEFAULT_LABS)]:
+        cmd = ["taskset", "-c", "0", sys.executable, "-m", "grader", "--submission", "solutions"]
+        cmd += [word for lab in group for word in ("--lab", lab)]
+        wall, peak, done = measure([*cmd, "--out", str(tmp / "r.json")], env=env())
+        total = done.stdout.strip().splitlines()[-2] if done.stdout.strip() else "?"
+        name = ", ".join(group)
+        figures[name] = {"wall_s": wall, "peak_mb": peak, "report": total}
+        said.append(f"{name}: {wall:.0f} s ({total.removeprefix('total: ')}), {peak:.0f} MB")
+    record.save(
+        "deployment_one_core",
+        "full grading of the reference on one core (taskset -c 0), peak memory of the "
+        f"process tree; {GRADESCOPE}",
+        "; ".join(said),
+        figures,
+    )
 
 
 def hang(tmp: Path) -> None:
@@ -101,8 +116,13 @@ def hang(tmp: Path) -> None:
     cmd = ["taskset", "-c", "0", sys.executable, "-m", "grader", "--submission", str(folder)]
     cmd += ["--only", "numbers"]
     wall, peak, done = measure([*cmd, "--out", str(tmp / "h.json")], env=env())
-    print(f"one core, numbers checks, every function hanging, signals ignored: {wall:.0f} s")
-    print(f"  (goal ≤ 120 s), peak memory {peak:.0f} MB, exit {done.returncode}")
+    record.save(
+        "deployment_hang",
+        "the worst case of --only numbers on one core: every function loops forever, "
+        "every catchable signal ignored",
+        f"{wall:.0f} s (goal ≤ 120 s), peak memory {peak:.0f} MB, exit {done.returncode}",
+        {"wall_s": wall, "peak_mb": peak, "exit": done.returncode},
+    )
 
 
 def submissions(tmp: Path, n: int = 20) -> Path:
@@ -134,9 +154,14 @@ def gradebook(tmp: Path) -> None:
             return sorted(map(tuple, csv.reader(f)))
 
     same = scores("serial") == scores("mpi")
-    print(f"gradebook, {n} submissions, --only numbers: serial {serial:.0f} s; mpiexec -n 3")
     ratio = serial / parallel
-    print(f"  (two workers) {parallel:.0f} s: {ratio:.2f}× faster; the same scores: {same}")
+    record.save(
+        "deployment_gradebook",
+        f"gradebook, {n} submissions, --only numbers: serial against mpiexec -n 3 (two workers)",
+        f"serial {serial:.0f} s, over MPI {parallel:.0f} s ({ratio:.2f}× faster); the same "
+        f"scores: {same}",
+        {"serial_s": serial, "mpi_s": parallel, "same_scores": same},
+    )
 
 
 PARTS = {"one_core": one_core, "hang": hang, "gradebook": gradebook}
@@ -145,11 +170,20 @@ PARTS = {"one_core": one_core, "hang": hang, "gradebook": gradebook}
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--part", choices=list(PARTS), action="append")
+    parser.add_argument(
+        "--lab",
+        choices=list(LABS),
+        action="append",
+        help="one_core: grade each of these on its own (default: the default labs together)",
+    )
     args = parser.parse_args(argv)
     print(f"cores: {len(os.sched_getaffinity(0))}")
     for part in args.part or list(PARTS):
         with tempfile.TemporaryDirectory() as tmp:
-            PARTS[part](Path(tmp))
+            if part == "one_core":
+                one_core(Path(tmp), args.lab)
+            else:
+                PARTS[part](Path(tmp))
     return 0
 
 

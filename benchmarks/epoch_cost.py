@@ -30,6 +30,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from benchmarks import record  # noqa: E402
 from benchmarks.speed import raw_env_rate  # noqa: E402
 from spinup_lite.algos import LABS, get_lab, train  # noqa: E402
 from spinup_lite.impl import load_impl  # noqa: E402
@@ -93,6 +94,7 @@ def main():
         f"{'lab':<8} {'epoch ms':>9} {'update ms':>10} {'rest ms':>8} "
         f"{'epoch / raw env':>16} {f'epoch / {base}':>12} {f'update / {base}':>13}"
     )
+    figures, said = {"raw_env_epoch_ms": raw_epoch * 1000}, []
     for algo, (epoch_s, update_s) in costs.items():
         epoch, update = statistics.median(epoch_s), statistics.median(update_s)
         rest = epoch - update
@@ -100,6 +102,17 @@ def main():
             f"{algo:<8} {epoch * 1000:>9.0f} {update * 1000:>10.0f} {rest * 1000:>8.0f} "
             f"{epoch / raw_epoch:>16.1f} {epoch / base_epoch:>12.2f} {update / base_update:>13.2f}"
         )
+        figures[algo] = {"epoch_ms": epoch * 1000, "update_ms": update * 1000,
+                         "epoch_over_raw_env": epoch / raw_epoch,
+                         f"epoch_over_{base}": epoch / base_epoch}  # fmt: skip
+        said.append(f"{algo} {epoch * 1000:.0f} ms ({epoch / base_epoch:.2f}× {base}'s)")
+    record.save(
+        "epoch_cost",
+        f"one epoch of each lab on {args.env} (medians over {args.epochs} epochs × "
+        f"{args.repeats} seeds)",
+        "; ".join(said) + f"; the raw env takes {raw_epoch * 1000:.0f} ms for the epoch's steps",
+        figures,
+    )
 
 
 if __name__ == "__main__":

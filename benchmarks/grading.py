@@ -23,6 +23,7 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
+from benchmarks import record  # noqa: E402
 from grader.grade import grade  # noqa: E402
 
 
@@ -52,14 +53,20 @@ def main(argv=None) -> int:
         print(f"full grading: {wall:.0f} s, score {score:g}", flush=True)
     median = statistics.median
     curves_wall = median(full) - median(numbers)
-    print(f"cores: {os.cpu_count()}")
-    print(
-        f"numbers only, both labs: {median(numbers):.1f} s (median of {len(numbers)}; goal ≤ 60 s)"
-    )
-    print(f"full grading, both labs: {median(full):.0f} s (median of {len(full)}; goal ≤ 600 s)")
-    print(
-        f"curve trainings one after another (baseline): {median(serial):.0f} s; in parallel: "
-        f"{curves_wall:.0f} s; speed-up {median(serial) / curves_wall:.2f}×"
+    speedup = median(serial) / curves_wall
+    record.save(
+        "grading",
+        f"grading the reference's default labs on all {os.cpu_count()} cores: numbers only "
+        f"(median of {len(numbers)}), and in full (median of {len(full)})",
+        f"numbers {median(numbers):.1f} s (goal ≤ 60 s); full {median(full):.0f} s (goal ≤ "
+        f"600 s); the curve trainings one after another {median(serial):.0f} s, in parallel "
+        f"{curves_wall:.0f} s ({speedup:.2f}×)",
+        {
+            "numbers_s": numbers,
+            "full_s": full,
+            "trainings_serial_s": serial,
+            "parallel_speedup": speedup,
+        },  # fmt: skip
     )
     return 0
 

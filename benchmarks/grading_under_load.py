@@ -8,14 +8,14 @@ Each hog is ``while True: pass`` in a session of its own (the kernel's autogroup
 scheduling gives every session one share, so hogs started in the grader's own session
 would cost it little). The same submission is graded quiet and then under the hogs;
 its scores must be equal, since the curve checks' limits are CPU time. Writes
-results/bench/grading_under_load.json: the scores, the wall times and the machine.
+results/bench/grading_under_load.json (benchmarks/record.py): the scores, the wall times
+and the machine.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import os
 import subprocess
 import sys
@@ -24,10 +24,8 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
+from benchmarks import record  # noqa: E402
 from grader.grade import grade  # noqa: E402
-from grader.portability import machine  # noqa: E402
-
-OUT = os.path.join(ROOT, "results", "bench", "grading_under_load.json")
 
 
 @contextlib.contextmanager
@@ -66,26 +64,16 @@ def main(argv=None) -> int:
     quiet = curve_grading(args.lab)
     with hogs(args.hogs):
         loaded = curve_grading(args.lab)
-    record = {
-        "machine": {**machine(), "cpus": os.cpu_count()},
-        "lab": args.lab,
-        "hogs": args.hogs,
-        "quiet": quiet,
-        "loaded": loaded,
-        "same_scores": quiet["checks"] == loaded["checks"],
-    }
-    os.makedirs(os.path.dirname(OUT), exist_ok=True)
-    runs = json.loads(open(OUT).read()) if os.path.exists(OUT) else {}
-    runs[f"{args.lab}, {args.hogs} hogs"] = record
-    with open(OUT, "w") as f:
-        json.dump(runs, f, indent=1, sort_keys=True)
-        f.write("\n")
-    print(
-        f"{args.lab}: quiet {quiet['score']:g}/{quiet['max_score']:g} in {quiet['seconds']} s; "
-        f"beside {args.hogs} hogs {loaded['score']:g}/{loaded['max_score']:g} in "
-        f"{loaded['seconds']} s; same scores: {record['same_scores']}"
+    same = quiet["checks"] == loaded["checks"]
+    record.save(
+        "grading_under_load",
+        f"the reference's curve grading of {args.lab}, quiet and beside {args.hogs} CPU hogs",
+        f"quiet {quiet['score']:g}/{quiet['max_score']:g} in {quiet['seconds']} s; beside "
+        f"{args.hogs} hogs {loaded['score']:g}/{loaded['max_score']:g} in {loaded['seconds']} "
+        f"s; the same scores: {same}",
+        {"quiet": quiet, "loaded": loaded, "same_scores": same},
     )
-    return 0 if record["same_scores"] else 1
+    return 0 if same else 1
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from benchmarks import record  # noqa: E402
 from spinup_lite.algos import LABS, get_lab, train  # noqa: E402
 from spinup_lite.impl import load_impl  # noqa: E402
 
@@ -64,15 +65,30 @@ def main():
     print(f"{args.algo} {args.hid} on CartPole-v1, {args.epochs} epochs")
     print(f"{'seed':>4} {'first epoch >= target':>22} {'final AverageEpRet':>19}")
     for seed, r in results:
-        reached = np.flatnonzero(r[: args.by_epoch + 1] >= args.target)
-        first = int(reached[0]) if len(reached) else None
+        first = first_at(r[: args.by_epoch + 1], args.target)
         hits += first is not None
         print(f"{seed:>4} {first if first is not None else '-':>22} {r[-1]:>19.1f}")
     finals = np.array([r[-1] for _, r in results])
-    print(
-        f"reached {args.target:g} by epoch {args.by_epoch}: {hits} of {len(results)} seeds; "
-        f"final AverageEpRet median {np.median(finals):.1f}"
+    firsts = [first_at(r[: args.by_epoch + 1], args.target) for _, r in results]
+    record.save(
+        "learning_cartpole",
+        f"{args.algo} ({' × '.join(map(str, args.hid))}) learns CartPole-v1: seeds "
+        f"{', '.join(map(str, args.seeds))}, {args.epochs} epochs",
+        f"AverageEpRet ≥ {args.target:g} by epoch {args.by_epoch} in {hits} of {len(results)} "
+        f"seeds (first at {', '.join('never' if f is None else str(f) for f in firsts)}); final "
+        f"AverageEpRet median {np.median(finals):.1f}",
+        {
+            "seeds": args.seeds,
+            "first_epoch_at_target": firsts,
+            "final": finals.tolist(),
+            "reached": hits,
+        },  # fmt: skip
     )
+
+
+def first_at(returns, target):
+    reached = np.flatnonzero(returns >= target)
+    return int(reached[0]) if len(reached) else None
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ import gymnasium as gym
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, ROOT)
 
+from benchmarks import record  # noqa: E402
 from spinup_lite.plot import read_progress  # noqa: E402
 
 
@@ -97,21 +98,33 @@ def main():
         for _ in range(args.repeats):  # interleaved, so drift in machine load hits all alike
             for cpu in args.cpus:
                 runs[cpu].append(timed_train(args.algo, args.env, args.epochs, cpu, data_dir))
-    results = {}
+    results, figures, said = {}, {"raw_env_steps_per_s": raw}, []
     for cpu, rs in runs.items():
         wall = statistics.median(r[0] for r in rs)
         rate = statistics.median(r[1] for r in rs)
         results[cpu] = rate
-        print(
-            f"{args.algo} --cpu {cpu}, {args.epochs} epochs: wall {wall:.1f} s "
-            f"(runs: {', '.join(f'{r[0]:.1f}' for r in rs)}), {rate:,.0f} steps/s "
-            f"= raw env rate / {raw / rate:.1f}; peak RSS {max(r[2] for r in rs):.0f} MB; "
-            f"{statistics.median(r[3] for r in rs):.1f} policy steps per epoch"
+        figures[f"cpu{cpu}"] = {
+            "wall_s": {"median": wall, "runs": [r[0] for r in rs]},
+            "steps_per_s": {"median": rate, "runs": [r[1] for r in rs]},
+            "peak_rss_mb": max(r[2] for r in rs),
+            "policy_steps_per_epoch": statistics.median(r[3] for r in rs),
+        }
+        said.append(
+            f"--cpu {cpu}: {wall:.1f} s wall, {rate:,.0f} steps/s (the raw env rate / "
+            f"{raw / rate:.0f}), peak RSS {max(r[2] for r in rs):.0f} MB"
         )
     if 1 in results:
         for cpu, rate in results.items():
             if cpu != 1:
-                print(f"--cpu {cpu} / --cpu 1 steps/s: {rate / results[1]:.2f}x")
+                figures[f"cpu{cpu}_over_cpu1_steps_per_s"] = rate / results[1]
+                said.append(f"--cpu {cpu} gives {rate / results[1]:.2f}× --cpu 1's steps/s")
+    record.save(
+        "speed",
+        f"{args.algo} on {args.env}, {args.epochs} epochs, with each --cpu "
+        f"(medians of {args.repeats})",
+        f"raw env {raw:,.0f} steps/s; " + "; ".join(said),
+        figures,
+    )
 
 
 if __name__ == "__main__":

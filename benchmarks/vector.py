@@ -33,6 +33,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
+from benchmarks import record  # noqa: E402
 from benchmarks.speed import raw_env_rate  # noqa: E402
 from spinup_lite.algos import get_lab, train  # noqa: E402
 from spinup_lite.algos.common import (  # noqa: E402
@@ -88,15 +89,32 @@ def rollout_rate(env_id: str, num_envs: int, steps: int = STEPS) -> float:
 
 
 def rollout_part(env_ids, counts, repeats):
+    figures, said = {}, []
     for env_id in env_ids:
         plain = statistics.median(raw_env_rate(env_id, STEPS) for _ in range(repeats))
         print(f"\n{env_id}: one plain env, random actions: {plain:,.0f} steps/s")
         header = ["raw vector env", "rollout", "µs per step", "raw / rollout"]
         print(f"{'N':>3} {header[0]:>16} {header[1]:>12} {header[2]:>12} {header[3]:>14}")
+        us, raw_us = [], []
         for n in counts:
             raw = statistics.median(raw_vector_rate(env_id, n) for _ in range(repeats))
             rate = statistics.median(rollout_rate(env_id, n) for _ in range(repeats))
             print(f"{n:>3} {raw:>16,.0f} {rate:>12,.0f} {1e6 / rate:>12.1f} {raw / rate:>14.2f}")
+            us.append(1e6 / rate)
+            raw_us.append(1e6 / raw)
+        figures[env_id] = {"num_envs": counts, "rollout_us_per_step": us,
+                           "raw_vector_env_us_per_step": raw_us}  # fmt: skip
+        said.append(
+            f"{env_id} {', '.join(f'{u:.1f}' for u in us)} µs a step "
+            f"(the raw vector env: {', '.join(f'{u:.1f}' for u in raw_us)})"
+        )
+    record.save(
+        "vector_rollout",
+        f"the rollout's cost per env step with --num_envs {', '.join(map(str, counts))} "
+        f"(medians of {repeats})",
+        "; ".join(said),
+        figures,
+    )
 
 
 def ppo_run(num_envs: int, seed: int, epochs: int):
@@ -127,7 +145,15 @@ def train_part(seeds, epochs):
     ratio = statistics.median(r for r, _ in results[8]) / statistics.median(
         r for r, _ in results[1]
     )
-    print(f"--num_envs 8 / --num_envs 1 training steps/s: {ratio:.2f}x")
+    scores = {n: [s for _, s in runs] for n, runs in results.items()}
+    record.save(
+        "vector_train",
+        f"PPO --num_envs 8 against --num_envs 1, CartPole-v1, seeds "
+        f"{', '.join(map(str, seeds))}, {epochs} epochs",
+        f"{ratio:.2f}× the training steps/s; learning score "
+        + " against ".join(f"{np.mean(s):.1f} ± {np.std(s, ddof=1):.1f}" for s in scores.values()),
+        {"steps_per_s_ratio": ratio, "learning_scores": {str(n): s for n, s in scores.items()}},
+    )
 
 
 def main():

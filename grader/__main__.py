@@ -18,6 +18,9 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from spinup_lite.algos import get_lab
+
+from . import curves
 from .curves import describe
 from .grade import DEFAULT_LABS, LABS, grade, table, write_reports
 from .limits import MIN_WORKER_MB
@@ -79,6 +82,29 @@ def configure_sandbox(args) -> None:
     SANDBOX.user = args.as_user
 
 
+def curve_settings(labs: list[str]) -> str:
+    """What each curve check of ``labs`` trains with: the lab's defaults, overridden by the
+    env's settings for every lab (curves.ENVS) and then by the lab's own (Lab.curves)."""
+    lines = []
+    for lab in labs:
+        declared = get_lab(lab)
+        lines.append(f"{lab}:")
+        for env_id in curves.lab_envs(lab):
+            given = curves.settings(lab, env_id)
+            network = {**declared.network_defaults(), **{k: v for k, v in given.items()
+                                                         if k == "hidden_sizes"}}  # fmt: skip
+            every = {**declared.resolve({k: v for k, v in given.items() if k != "hidden_sizes"}),
+                     **network}  # fmt: skip
+            lines += [
+                f"  {env_id}: {curves.points(lab, env_id):g} points, "
+                f"{curves.ENVS[env_id]['cpu_s']} CPU s a run, seeds "
+                f"{', '.join(map(str, curves.SEEDS))}",
+                "    beyond the lab's defaults: " + ", ".join(f"{k}={v}" for k, v in given.items()),
+                "    in all: " + ", ".join(f"{k}={v}" for k, v in every.items()),
+            ]
+    return "\n".join(lines)
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m grader", description=__doc__.splitlines()[0])
     parser.add_argument(
@@ -100,6 +126,11 @@ def main(argv=None) -> int:
     parser.add_argument(
         "--out", default=str(DEFAULT_OUT), help="where to write results.json (and its summary)"
     )
+    parser.add_argument(
+        "--settings",
+        action="store_true",
+        help="print the settings each curve check of the labs trains with, and grade nothing",
+    )
     add_sandbox_flags(parser)
     args = parser.parse_args(argv)
     try:
@@ -108,6 +139,9 @@ def main(argv=None) -> int:
         parser.error(str(exc))  # exit 2, with the usage
 
     labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
+    if args.settings:
+        print(curve_settings([lab for lab in labs if lab in LABS]))
+        return 0
     default = ROOT / ("notebooks" if set(labs) <= set(NOTEBOOKS) else "labs")
     path = Path(args.submission) if args.submission else default
     if not path.exists():

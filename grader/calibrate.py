@@ -9,9 +9,10 @@ Two measurements, with the settings, band and threshold the grader uses:
    (``FRESH_SEED0`` on: never a band or grading seed). A grading trial averages
    ``len(SEEDS)`` seeds, so every such subset of the fresh seeds is a trial; the
    false-failure rate is the fraction of those trials below the threshold.
-2. Power: every known-wrong and known-right implementation of each lab's
-   self-test (grader/selftest/<lab>.py), trained with the grading seeds: which
-   curve checks fail.
+2. Power: solutions/ itself and every known-wrong and known-right
+   implementation of each lab's self-test (grader/selftest/<lab>.py), trained
+   with the grading seeds: which curve checks fail. The reference must pass
+   every one (tests/test_curves.py reads it here, rather than training it again).
 
 Each finished run is appended to results/calibration/runs.jsonl at once, with
 its settings, so an interrupted calibration resumes where it stopped and a change
@@ -50,13 +51,21 @@ def done_runs() -> dict[tuple, dict]:
     if not RUNS.is_file():
         return {}
     records = [json.loads(line) for line in RUNS.read_text().splitlines() if line.strip()]
-    # A run made with other settings than curves.ENVS's is stale: it is done again.
+    # A run made with other settings than curves.ENVS's, or on an env that no longer
+    # grades its lab, is stale: it is done again, or left out.
     return {
         (r["impl"], r["lab"], r["env_id"], r["seed"]): r
         for r in records
-        if r.get("settings") == curves.settings(r["lab"], r["env_id"])
+        if r["lab"] in LABS
+        and r["env_id"] in lab_envs(r["lab"])
+        and r.get("settings") == curves.settings(r["lab"], r["env_id"])
         and r.get("evaluation") == curves.evaluation(r["lab"], r["env_id"])
     }
+
+
+def reference_name(lab: str) -> str:
+    """The power table's row for the reference itself, trained with the grading seeds."""
+    return f"solutions/{lab}.py"
 
 
 def trained_variants() -> dict:
@@ -80,7 +89,7 @@ def train(labs, envs, fresh: int, variants=None) -> None:
                         curves.make_job(lab, curves.ROOT / "solutions" / f"{lab}.py", env_id, seed),
                         impl="reference",
                     )
-                    for seed in range(FRESH_SEED0, FRESH_SEED0 + fresh)
+                    for seed in [*range(FRESH_SEED0, FRESH_SEED0 + fresh), *SEEDS]
                 ]
             for name, (mlab, _, _) in trained_variants().items():
                 if mlab == lab and (variants is None or name in variants):
@@ -93,8 +102,8 @@ def train(labs, envs, fresh: int, variants=None) -> None:
         jobs = [j for j in jobs if (j["impl"], j["lab"], j["env_id"], j["seed"]) not in done]
         # An implementation's seeds on one env train in one process, as in grading (a
         # process costs about 2 s to start); the sort is stable, so they stay together.
-        for job in jobs:
-            job["batch"] = f"{job['impl']} {job['env_id']}"
+        for job in jobs:  # the lab too: every lab's reference is impl "reference"
+            job["batch"] = f"{job['impl']} {job['lab']} {job['env_id']}"
         # The reference's runs first (the false-failure rates are what the band stands on),
         # each group's slowest envs first (both sorts are stable).
         jobs = sorted(curves.longest_first(jobs), key=lambda j: j["impl"] != "reference")
@@ -119,11 +128,13 @@ def train(labs, envs, fresh: int, variants=None) -> None:
                     + "\n"
                 )
                 log.flush()
-                print(f"{job['impl']} {job['env_id']} {job['seed']}: {score}", flush=True)
+                print(
+                    f"{job['impl']} {job['lab']} {job['env_id']} {job['seed']}: {score}", flush=True
+                )
 
             # A timeout skips the rest of that implementation's runs, not everybody's.
             for job in jobs:
-                job["group"] = job["impl"]
+                job["group"] = f"{job['impl']} {job['lab']}"
             curves.train_all(jobs, progress=record)
 
 
@@ -134,11 +145,12 @@ def summarise(labs, envs) -> dict:
     for lab in labs:
         for env_id in lab_envs(lab, envs):
             band = bands[lab][env_id]
-            fresh = [
-                r["score"]
-                for (impl, lb, e, _), r in sorted(runs.items())
-                if (impl, lb, e) == ("reference", lab, env_id) and r["score"] is not None
+            records = [
+                r
+                for (impl, lb, e, seed), r in sorted(runs.items())
+                if (impl, lb, e) == ("reference", lab, env_id) and seed >= FRESH_SEED0
             ]
+            fresh = [r["score"] for r in records if r["score"] is not None]
             trials = [np.mean(c) for c in itertools.combinations(fresh, len(SEEDS))]
             disjoint = [
                 np.mean(fresh[i : i + len(SEEDS)])
@@ -149,6 +161,7 @@ def summarise(labs, envs) -> dict:
                 "band_sd": band["sd"],
                 "threshold": band["threshold"],
                 "fresh_seeds": len(fresh),
+                "fresh_runs_failed": len(records) - len(fresh),  # a reference run that failed
                 "fresh_mean": float(np.mean(fresh)) if fresh else None,
                 "trials": len(trials),
                 "failed": int(sum(t < band["threshold"] for t in trials)),
@@ -156,12 +169,12 @@ def summarise(labs, envs) -> dict:
                 "disjoint_failed": int(sum(t < band["threshold"] for t in disjoint)),
                 "seeds_below_threshold": int(sum(s < band["threshold"] for s in fresh)),
             }
-        for name, (mlab, _, _) in trained_variants().items():
-            if mlab != lab:
-                continue
+        variants = [name for name, (mlab, _, _) in trained_variants().items() if mlab == lab]
+        for name in [reference_name(lab), *variants]:
+            impl = "reference" if name == reference_name(lab) else name
             verdicts = {}
             for env_id in lab_envs(lab, envs):
-                records = [runs.get((name, lab, env_id, seed)) for seed in SEEDS]
+                records = [runs.get((impl, lab, env_id, seed)) for seed in SEEDS]
                 if any(r is None for r in records):
                     verdicts[env_id] = None  # not run (yet)
                     continue
@@ -179,10 +192,16 @@ def summarise(labs, envs) -> dict:
                 }
             out["implementations"][name] = {
                 "lab": lab,
-                "kind": "alternative" if name in ALTERNATIVES else "mutant",
+                "kind": kind_of(name, lab),
                 "curves": verdicts,
             }
     return out
+
+
+def kind_of(name: str, lab: str) -> str:
+    if name == reference_name(lab):
+        return "reference"
+    return "alternative" if name in ALTERNATIVES else "mutant"
 
 
 def markdown(summary: dict, envs) -> str:

@@ -15,11 +15,12 @@ def pytest_addoption(parser):
 
 def pytest_generate_tests(metafunc):
     if "check" in metafunc.fixturenames:
-        from grader.grade import CHECKS, CURVE_CHECKS
+        from grader.grade import CHECKS, CURVE_CHECKS, gradable
         from grader.notebook import NOTEBOOKS
 
         folder = Path(metafunc.config.getoption("--submission"))
-        checks = CHECKS + CURVE_CHECKS
+        # The handout has the visible checks only: the hidden ones are the autograder's.
+        checks = [c for c in CHECKS + CURVE_CHECKS if gradable(c)]
         for notebook in NOTEBOOKS.values():
             if (folder / notebook.filename).is_file():
                 checks += notebook.checks

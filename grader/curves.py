@@ -10,10 +10,11 @@ when the *learning score* (the mean evaluated return over the snapshots, i.e.
 the area under the evaluated learning curve, averaged over the seeds) reaches
 the band's threshold:
 
-    threshold = mean_ref - Z * sd_ref / sqrt(len(SEEDS))
+    threshold = mean_ref - Z * sd_below_ref / sqrt(len(SEEDS))
 
-where mean_ref and sd_ref are the mean and standard deviation of the
-reference's per-seed learning score over ``BAND_SEEDS``. grader/README.md
+where mean_ref is the mean of the reference's per-seed learning score over
+``BAND_SEEDS`` and sd_below_ref its lower semi-deviation (``sd_below``: the
+spread of the seeds below the mean, scaled to estimate the sd). grader/README.md
 gives the measured false-failure rate of this rule (``python -m grader.calibrate``).
 """
 
@@ -47,7 +48,10 @@ CURVE_POINTS = 30  # per lab; the numbers checks carry the other 70
 SEEDS = (1000, 1001, 1002)  # the grading seeds: the same for every student
 # The reference runs in results/ (20 seeds underestimated LunarLander's spread).
 BAND_SEEDS = tuple(range(30))
-Z = 3.0
+# 3.5 rather than 3: an env whose runs now and then take off late (InvertedPendulum-v5)
+# has a heavier lower tail than 30 band seeds show, and at 3 its fresh seeds failed more
+# often than the 1% goal (grader/README.md, "Calibration").
+Z = 3.5
 
 # Per env: its weight (a lab's CURVE_POINTS are shared out over the envs it is graded on
 # in proportion), the CPU-time limit of one run (``cpu_s``: at least CPU_FACTOR times what
@@ -55,30 +59,34 @@ Z = 3.0
 # trains with there, and how its runs are played (``snapshots`` policies per run, ``episodes``
 # episodes each). Which envs grade a lab, and its own settings on each (where its
 # defaults can't learn within the budget), are in its declaration, ``Lab.curves``
-# (spinup_lite/algos/<lab>.py): the first labs are graded on the first four.
+# (spinup_lite/algos/<lab>.py): the lesson labs are graded on the first three, ppo_mb on
+# the last two.
 #
 # The budget is what one core grades in 4 minutes (both labs, every check; Gradescope
-# gives half a CPU and 10 minutes). CartPole-v1 and LunarLander-v3 tell most wrong
-# code from right; Pendulum-v1 and BipedalWalker-v3 mostly catch code that unlearns,
-# which shows early, so they get fewer epochs (grader/README.md, "Calibration").
+# gives half a CPU and 10 minutes). Every env must tell learning from no learning: the
+# calibration (grader/README.md, "Calibration") requires a policy that never moves to fail
+# every check. InvertedPendulum-v5 is the lesson labs' continuous-action env because its
+# reference learns within 20 epochs (Pendulum-v1 and BipedalWalker-v3 need budgets that
+# grading cannot afford; at an affordable one, an untrained policy passed them).
 ENVS = {
     "CartPole-v1": dict(
-        weight=9, cpu_s=60, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=10)
+        weight=12, cpu_s=60, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=10)
     ),
     "LunarLander-v3": dict(
-        weight=7, cpu_s=90, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=5)
+        weight=8, cpu_s=90, every_lab=dict(epochs=20), evaluation=dict(snapshots=4, episodes=5)
     ),
-    # The usual Pendulum settings: its reward depends on the state now, so a short
-    # horizon (gamma 0.9) is enough; a wider net learns faster.
+    # MuJoCo's cart-pole, with a Box action: a pole that falls ends the episode (about 8
+    # steps for an untrained policy), one balanced for 1000 steps scores 1000.
+    "InvertedPendulum-v5": dict(
+        weight=10, cpu_s=90, every_lab=dict(epochs=20), evaluation=dict(snapshots=3, episodes=5)
+    ),
+    # ppo_mb's: the usual Pendulum settings (its reward depends on the state now, so a short
+    # horizon, gamma 0.9, is enough; a wider net learns faster).
     "Pendulum-v1": dict(
         weight=7,
-        cpu_s=90,
-        every_lab=dict(epochs=15, gamma=0.9, lam=0.95, hidden_sizes=[64, 64]),
+        cpu_s=120,
+        every_lab=dict(gamma=0.9, lam=0.95, hidden_sizes=[64, 64]),
         evaluation=dict(snapshots=3, episodes=5),
-    ),
-    # A walker that stands still plays 1000 steps an episode: few episodes, few snapshots.
-    "BipedalWalker-v3": dict(
-        weight=7, cpu_s=90, every_lab=dict(epochs=8), evaluation=dict(snapshots=3, episodes=3)
     ),
     # MuJoCo: a 1000-step episode, so few episodes; learning shows from the first 50k steps.
     "HalfCheetah-v5": dict(
@@ -432,8 +440,24 @@ def load_bands(labs) -> dict:
     return bands
 
 
+def sd_below(stats) -> float:
+    """The spread of the seeds below the mean (the lower semi-deviation), scaled so that it
+    estimates the standard deviation when the scores are symmetric about their mean:
+    sqrt(2 · Σ_{x < mean} (x − mean)² / (n − 1)).
+
+    Only the lower tail makes correct code fail, and on an env where some seeds take off
+    early (InvertedPendulum-v5's scores run from tens to near 1000) the plain sd is set by
+    the seeds far above the mean, which would put the threshold below what a policy that
+    never learns scores."""
+    x = np.asarray(stats, dtype=float)
+    below = x[x < x.mean()] - x.mean()
+    return float(math.sqrt(2 * np.sum(below**2) / (len(x) - 1)))
+
+
 def threshold(stats, z: float = Z, n_seeds: int = len(SEEDS)) -> float:
-    return float(np.mean(stats) - z * np.std(stats, ddof=1) / math.sqrt(n_seeds))
+    """mean − z · sd₋ / √n_seeds: what a submission's score, averaged over the grading
+    seeds, must reach (``sd_below``)."""
+    return float(np.mean(stats) - z * sd_below(stats) / math.sqrt(n_seeds))
 
 
 def judge(lab: str, env_id: str, runs: list[dict], band: dict):

@@ -80,8 +80,8 @@ Each run's `progress.txt` is in `<lab>/seed<k>/`. To train one yourself:
 Why the width matters so much for VPG: it takes one Adam step per epoch, and
 Adam's step has a fixed size per parameter. With 128 units per layer that step
 moves the policy about ten times further than with 32, so 50 steps get much
-further. At the stated defaults VPG ends near AverageEpRet 35 (Spinning Up's
-own VPG too), and PPO reaches 475 near epoch 20 (`python benchmarks/learning_cartpole.py`
+further. At the stated defaults (32 × 32) VPG ends far lower, as Spinning Up's own
+VPG does, while PPO still learns CartPole-v1 (`python benchmarks/learning_cartpole.py`
 measures both).
 """
 

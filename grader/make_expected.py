@@ -16,6 +16,7 @@ while the committed files are out of date.
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import tempfile
@@ -195,7 +196,10 @@ def notebook_answers(graded: notebook.GradedNotebook) -> dict:
     return ran["answers"]
 
 
-def main() -> int:
+def main(argv=None) -> int:
+    argparse.ArgumentParser(
+        prog="python -m grader.make_expected", description=__doc__.splitlines()[0]
+    ).parse_args(argv)  # no options: --help says what it writes
     DATA.mkdir(exist_ok=True)
     torch.save(build_cases(), DATA / "cases.pt")
     expected = reference_outputs()

@@ -38,7 +38,18 @@ from spinup_lite.algos import LABS
 from spinup_lite.plot import read_progress
 
 from . import curves
-from .curves import BAND_SEEDS, BANDS, ENVS, SEEDS, Z, evaluation, lab_envs, settings, threshold
+from .curves import (
+    BAND_SEEDS,
+    BANDS,
+    ENVS,
+    SEEDS,
+    Z,
+    evaluation,
+    lab_envs,
+    sd_below,
+    settings,
+    threshold,
+)
 
 RESULTS = BANDS.parent
 SOLUTIONS = curves.ROOT / "solutions"
@@ -65,6 +76,7 @@ def band_of(lab: str, env_id: str) -> dict:
         "stats": stats,
         "mean": float(np.mean(stats)),
         "sd": float(np.std(stats, ddof=1)),
+        "sd_below": sd_below(stats),
         "threshold": threshold(stats),
         "median_seconds": statistics.median(float(t["Time"][-1]) for t in tables),
     }
@@ -217,8 +229,28 @@ def run_reference(jobs: list[dict]):
 def summarise(labs, envs, wall) -> None:
     bands = json.loads(BANDS.read_text()) if BANDS.is_file() else {}
     bands.update(z=Z, grading_seeds=len(SEEDS), band_seeds=len(BAND_SEEDS))
-    bands.setdefault("labs", {})
     bands.setdefault("wall_seconds", {})
+    # A lab or env that no longer grades is dropped, with its runs and its plot.
+    bands["labs"] = {
+        lab: {e: band for e, band in by_env.items() if e in lab_envs(lab)}
+        for lab, by_env in bands.get("labs", {}).items()
+        if lab in LABS
+    }
+    for folder in sorted((RESULTS / "runs").glob("*/*")):
+        env_id, lab = folder.parent.name, folder.name
+        if lab not in LABS or env_id not in lab_envs(lab):
+            shutil.rmtree(folder)
+    for folder in sorted((RESULTS / "runs").glob("*")):
+        if folder.is_dir() and not any(folder.iterdir()):
+            folder.rmdir()
+    bands["wall_seconds"] = {  # a time that includes runs no longer kept
+        what: s
+        for what, s in bands["wall_seconds"].items()
+        if all(e in ENVS for e in what.split(" on ", 1)[1].split(", "))
+    }
+    for png in RESULTS.glob("lesson_10_results_*.png"):
+        if png.stem.removeprefix("lesson_10_results_") not in ENVS:
+            png.unlink()
     for env_id, lab in graded_pairs(labs, envs):
         bands["labs"].setdefault(lab, {})[env_id] = band_of(lab, env_id)
     if wall is not None:
@@ -227,12 +259,13 @@ def summarise(labs, envs, wall) -> None:
             what: s for what, s in bands["wall_seconds"].items() if not _overlaps(what, labs, envs)
         }
         graded = dict.fromkeys(env_id for env_id, _ in graded_pairs(labs, envs))
-        bands["wall_seconds"][", ".join(labs) + " on " + ", ".join(graded)] = round(wall)
+        trained = dict.fromkeys(lab for _, lab in graded_pairs(labs, envs))
+        bands["wall_seconds"][", ".join(trained) + " on " + ", ".join(graded)] = round(wall)
     BANDS.write_text(json.dumps(bands, indent=1) + "\n")
 
     from spinup_lite.plot import plot_experiments  # matplotlib: only once there is a plot to draw
 
-    for env_id in {env_id for env_id, _ in graded_pairs(labs, envs)}:
+    for env_id in {env_id for env_id, _ in graded_pairs(LABS, ENVS)}:
         folders = [
             RESULTS / "runs" / env_id / lab
             for lab in LABS
@@ -351,7 +384,8 @@ Everything here comes from one command (on 2 cores; it runs two trainings at a t
   *learning score* of a run is the mean return the grader measures by playing
   the policy the run saved after a few epochs (`evaluation.json` beside each
   run's table); a submission passes when its score averaged over the grading seeds
-  ({", ".join(map(str, SEEDS))}) reaches mean − {Z:g} · sd / √{len(SEEDS)}.
+  ({", ".join(map(str, SEEDS))}) reaches mean − {Z:g} · sd₋ / √{len(SEEDS)}, where sd₋
+  (`sd_below`) is the spread of the seeds below the mean, scaled to estimate the sd.
 - `lab_sheet/`: the lab sheet's CartPole-v1 transcripts, reproduced
   (`python -m grader.lab_sheet`).
 - `calibration/`: how often the reference fails these checks, and which wrong

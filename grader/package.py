@@ -1,6 +1,7 @@
 """Build what an instructor hands out: Gradescope's autograder.zip and the student handout.
 
     python -m grader.package [--out dist] [--lab ppo --lab vpg] [--only numbers]
+                             [--handout_folder spinup_lite_lab]
 
 ``dist/autograder.zip`` is what Gradescope's "Configure Autograder" page takes:
 
@@ -12,11 +13,14 @@
   writes ``/autograder/results/results.json``;
 - the grader, its data and the core; ``autograder.json`` names the labs graded.
 
-``dist/handout.zip`` is what students get: the lab templates, the core,
-train.py and test.py, the reference curves, the student versions of the
-notebooks, and the grader with its *visible* checks only (``python -m
-grader`` runs them locally; the hidden checks, their expected values and
-the notebooks' answers stay with the autograder).
+``dist/handout.zip`` is what students get, in one folder (``--handout_folder``):
+the lab templates, the core, train.py and test.py, the reference curves, the
+student versions of the notebooks, and the grader with its *visible* checks
+only (``python -m grader`` runs them locally; the hidden checks, their
+expected values and the notebooks' answers stay with the autograder). Its
+README.md is the students' own (``docs/handout_README.md``, with the labs
+this autograder grades), and its ``setup.sh`` installs and then lists what is
+left to write.
 
 Neither holds solutions/, notebooks/solutions/, the notebook sources, the
 grader's self-test (``grader/selftest/``, edits of the solutions) or the tools
@@ -68,11 +72,9 @@ INSTRUCTOR_ONLY = tuple(
 ) + ("grader/package.py",)
 AUTOGRADER = ("grader/", "spinup_lite/", "results/bands.json", "pyproject.toml")
 HANDOUT_FILES = (
-    "README.md",
     "pyproject.toml",
     "train.py",
     "test.py",
-    "quickstart.sh",
     "scripts/setup.sh",
     "labs/",
     "spinup_lite/",
@@ -80,10 +82,14 @@ HANDOUT_FILES = (
     "results/",
     "grader/",
 )
-# In the handout, the grader's data holds only what the visible checks need.
+# In the handout, the grader's data holds only what the visible checks need, and the
+# instructor's documents of the grader (its calibration, its self-test) stay out: the
+# students' README.md says what the local grader does.
 HANDOUT_SECRETS = (
     "grader/data/expected.json",
     *(f"grader/data/{lab}.json" for lab in NOTEBOOKS),
+    "grader/README.md",
+    "grader/implementations.md",
 )
 
 SETUP_SH = f"""#!/usr/bin/env bash
@@ -117,6 +123,16 @@ fi
 id {STUDENT} > /dev/null 2>&1 || \\
     useradd --system --no-create-home --shell /usr/sbin/nologin {STUDENT} || fail "useradd"
 echo "autograder setup done: $(.venv/bin/python --version)"
+"""
+
+HANDOUT_README = ROOT / "docs" / "handout_README.md"
+HANDOUT_SETUP = """#!/usr/bin/env bash
+# Set everything up (.venv, scripts/setup.sh), then run the local grader's quick checks on
+# labs/: the list of what is left to write.
+set -euo pipefail
+cd "$(dirname "$0")"
+bash scripts/setup.sh
+.venv/bin/python -m grader {grade_flags}--only numbers
 """
 
 RUN_AUTOGRADER = """#!/usr/bin/env bash
@@ -224,13 +240,34 @@ def build_autograder(path: Path, labs, only: str | None) -> list[str]:
     return files
 
 
-def build_handout(path: Path) -> list[str]:
+def handout_readme(folder: str, labs) -> str:
+    """The students' README.md: docs/handout_README.md, for these labs and this folder."""
+    from spinup_lite.algos import get_lab
+
+    named = [f"{get_lab(lab).title} (`labs/{lab}.py`)" for lab in labs]
+    return HANDOUT_README.read_text().format(
+        title="spinup_lite: " + " and ".join(f"the {lab} lab" for lab in labs),
+        lab_list=", ".join(named[:-1]) + " and " + named[-1] if len(named) > 1 else named[0],
+        folder=folder,
+        first=labs[0],
+        grade=f"python -m grader {grade_flags(labs)}".strip(),
+    )
+
+
+def grade_flags(labs) -> str:
+    """What ``python -m grader`` needs to grade ``labs``: nothing for its default ones."""
+    return "" if list(labs) == list(DEFAULT_LABS) else "".join(f"--lab {lab} " for lab in labs)
+
+
+def build_handout(path: Path, labs=DEFAULT_LABS, folder: str = "spinup_lite_lab") -> list[str]:
     files = selected(tracked_files(), HANDOUT_FILES, exclude=HANDOUT_SECRETS)
     with zipfile.ZipFile(path, "w") as z:
         for f in files:
-            add(z, f"spinup_lite_lab/{f}", (ROOT / f).read_bytes(), f.endswith(".sh"))
-        add(z, "spinup_lite_lab/grader/data/expected.json", json.dumps(visible_expected()))
-        add(z, f"spinup_lite_lab/{HANDOUT_MARKER}", json.dumps({"visible_only": True}))
+            add(z, f"{folder}/{f}", (ROOT / f).read_bytes(), f.endswith(".sh"))
+        add(z, f"{folder}/README.md", handout_readme(folder, labs))
+        add(z, f"{folder}/setup.sh", HANDOUT_SETUP.format(grade_flags=grade_flags(labs)), True)
+        add(z, f"{folder}/grader/data/expected.json", json.dumps(visible_expected()))
+        add(z, f"{folder}/{HANDOUT_MARKER}", json.dumps({"visible_only": True}))
     return files
 
 
@@ -244,13 +281,24 @@ def main(argv=None) -> int:
         help=f"a lab the autograder grades (repeat; default: {', '.join(DEFAULT_LABS)})",
     )
     parser.add_argument("--only", choices=["numbers", "curves"], help="grade part of the checks")
+    parser.add_argument(
+        "--handout_folder",
+        default="spinup_lite_lab",
+        help="the folder handout.zip unpacks into (its README names it)",
+    )
     args = parser.parse_args(argv)
+    if not re.fullmatch(r"[A-Za-z0-9][A-Za-z0-9_.-]*", args.handout_folder):
+        parser.error(f"--handout_folder {args.handout_folder!r}: one folder name, of letters, "
+                     "digits, '_', '.' and '-'")  # fmt: skip
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
     build_autograder(out / "autograder.zip", labs, args.only)
-    build_handout(out / "handout.zip")
-    print(f"wrote {out / 'autograder.zip'} (for Gradescope) and {out / 'handout.zip'} (students)")
+    build_handout(out / "handout.zip", labs, args.handout_folder)
+    print(
+        f"wrote {out / 'autograder.zip'} (for Gradescope) and {out / 'handout.zip'} (students; "
+        f"it unpacks into {args.handout_folder}/)"
+    )
     return 0
 
 

@@ -316,12 +316,16 @@ class _LabRun:
         """Take one record; True when this run is over."""
         if not isinstance(record, dict):
             return False
+        # Student code can write to this file too: "ready" and "imported" count once each,
+        # in their order, so that repeating them cannot restart the clock.
         if record.get("ready"):
-            self.ready = True
-            self.clock.restart()  # for the student's import
+            if not self.ready:
+                self.ready = True
+                self.clock.restart()  # for the student's import
         elif record.get("imported"):
-            self.imported = True
-            self.clock.restart()  # for the first task
+            if self.ready and not self.imported:
+                self.imported = True
+                self.clock.restart()  # for the first task
         elif "import_error" in record:
             for task in self.remaining:
                 self.results[task["id"]] = {

@@ -3,7 +3,7 @@
 """Lab: A2C, the synchronous advantage actor-critic update rule.
 
 Complete the four functions below. The training loop
-(``spinup_lite/algos/a2c.py``) steps N copies of the env together
+(``spinup_lite/algos/loop.py``) steps N copies of the env together
 (``--num_envs``, 8 by default). Every ``n_steps`` steps of each (5 by default)
 it hands ``update_rule`` that rollout, T = n_steps steps of N envs, and
 ``update_rule`` takes one gradient step. An epoch of 4000 steps is 100 updates,

@@ -3,7 +3,7 @@
 """Lab: PPO as it is run in practice, on continuous control (minibatches, several epochs).
 
 Complete the three functions below. The training loop
-(``spinup_lite/algos/ppo_mb.py``) collects a rollout of ``steps_per_epoch``
+(``spinup_lite/algos/loop.py``) collects a rollout of ``steps_per_epoch``
 steps (2048 by default), then calls ``update_rule`` once. Where the PPO-Clip
 lab (``labs/ppo.py``) takes up to 80 full-batch steps on the policy and 80 on
 the value function, this one does what the PPO paper's MuJoCo runs, OpenAI

@@ -3,7 +3,7 @@
 """Lab: REINFORCE, the Monte-Carlo policy gradient with no baseline.
 
 Complete the three functions below. The training loop
-(``spinup_lite/algos/reinforce.py``) collects an epoch of experience and hands
+(``spinup_lite/algos/loop.py``) collects an epoch of experience and hands
 ``update_rule`` the steps of the episodes that ended in it: an episode that the
 epoch's end cut is dropped, since without a critic nothing can stand for the
 rest of its return. ``update_rule`` takes one gradient step per epoch.

@@ -3,7 +3,7 @@
 """Lab: the vanilla policy gradient (REINFORCE with a learned baseline) update rule.
 
 Complete the three functions below. The training loop
-(``spinup_lite/algos/vpg.py``) collects an epoch of experience, then calls
+(``spinup_lite/algos/loop.py``) collects an epoch of experience, then calls
 ``update_rule`` once per epoch.
 
 The policy gradient theorem gives

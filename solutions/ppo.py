@@ -1,7 +1,7 @@
 """Lab: the PPO-Clip update rule.
 
 Complete the three functions below. The training loop
-(``spinup_lite/algos/ppo.py``) collects an epoch of experience, then calls
+(``spinup_lite/algos/loop.py``) collects an epoch of experience, then calls
 ``update_rule`` once per epoch.
 
 The objective. For a batch of N steps collected with the old policy π_k,

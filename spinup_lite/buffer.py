@@ -16,7 +16,7 @@ With N sub-envs (``--num_envs``) the buffer holds ``[T, N]`` steps, T per
 sub-env, and each sub-env's paths are finished, and their GAE computed, on
 their own.
 
-Three views of the same steps, one per kind of lab (``Lab.batch``):
+Four views of the same steps, one per kind of lab (``Lab.batch``):
 
 - :meth:`GAEBuffer.get`: every step, flattened, with GAE advantages and
   rewards-to-go (PPO, VPG, TRPO);

@@ -7,7 +7,7 @@ import pytest
 
 from grader import curves, evaluate
 from grader.curves import BANDS, CURVE_CHECKS, CURVE_POINTS, ENVS, SEEDS, judge, train_all
-from grader.grade import LABS, grade, summary
+from grader.grade import LABS, grade
 from grader.implementations import materialise
 from grader.make_results import band_of
 
@@ -20,14 +20,9 @@ def test_points_sum_per_lab_and_each_lab_has_a_check_on_each_of_its_envs():
         assert {c.name for c in CURVE_CHECKS if c.lab == lab} == {
             f"{lab}/curve/{env_id}" for env_id in curves.lab_envs(lab)
         }
-    # The first labs share the four classic envs, weighted as they always were.
-    assert curves.lab_envs("ppo") == [
-        "CartPole-v1",
-        "LunarLander-v3",
-        "Pendulum-v1",
-        "BipedalWalker-v3",
-    ]
-    assert [curves.points("ppo", e) for e in curves.lab_envs("ppo")] == [9, 7, 7, 7]
+    # The lesson labs share two discrete-action envs and one continuous; whole points each.
+    assert curves.lab_envs("ppo") == ["CartPole-v1", "LunarLander-v3", "InvertedPendulum-v5"]
+    assert [curves.points("ppo", e) for e in curves.lab_envs("ppo")] == [12, 8, 10]
 
 
 def test_the_band_was_made_with_the_current_settings():
@@ -117,7 +112,7 @@ def hanging_jobs(tmp_path) -> list[dict]:
     path = hanging_ppo(tmp_path)
     return [
         dict(curves.make_job("ppo", path, env_id, seed), cpu_s=8, batch=env_id)
-        for env_id in ("CartPole-v1", "Pendulum-v1")
+        for env_id in ("CartPole-v1", "InvertedPendulum-v5")
         for seed in SEEDS
     ]
 
@@ -151,7 +146,7 @@ def test_a_run_that_waits_instead_of_computing_is_stopped_and_skips_its_lab(tmp_
     monkeypatch.setattr(curves, "STALL_S", 4.0)
     jobs = [
         dict(curves.make_job("ppo", tmp_path / "ppo.py", env_id, 1000), batch=env_id)
-        for env_id in ("CartPole-v1", "Pendulum-v1")
+        for env_id in ("CartPole-v1", "InvertedPendulum-v5")
     ]
     results = train_all(jobs, procs=1)
     assert "did no computing for 4 s" in results[0]["error"]
@@ -206,15 +201,44 @@ def test_a_mutant_that_unlearns_fails_the_cartpole_curve(name, tmp_path):
 
 
 @pytest.mark.parametrize("lab", LABS)
-def test_the_reference_passes_every_curve_check(lab):
-    # The full curve grading of one lab, on the grading seeds: a minute or more on 2 cores
-    # (about 11 minutes for all of them). One test per lab, so the workers share them out.
-    graded = grade(ROOT / "solutions", labs=[lab], only="curves")
-    failed = [(g.check.name, g.result.message) for g in graded if not g.result.passed]
-    assert not failed
-    names = [curves.check_name(lab, env_id) for env_id in curves.lab_envs(lab)]
-    assert [g.check.name for g in graded] == names
-    assert summary(graded)["score"] == CURVE_POINTS
+def test_the_reference_passes_every_curve_check_at_the_grading_seeds(lab):
+    # How well it learns is calibration's to measure (python -m grader.calibrate trains
+    # solutions/ with the grading seeds, with the settings the grader uses now; a run made
+    # with other settings is stale and reads as not run). The grading itself is smoke-tested
+    # here by the CPU-hog test and the mutants on CartPole-v1.
+    from grader import calibrate
+
+    verdicts = calibrate.summarise([lab], ENVS)["implementations"][calibrate.reference_name(lab)]
+    assert set(verdicts["curves"]) == set(curves.lab_envs(lab))
+    for env_id, verdict in verdicts["curves"].items():
+        assert verdict is not None, f"{lab} on {env_id}: not calibrated with today's settings"
+        assert verdict["passed"], (lab, env_id, verdict)
+
+
+def test_a_policy_that_never_moves_fails_every_curve_check():
+    # The untrained policy (an update that never steps the policy) at the grading seeds,
+    # trained by python -m grader.calibrate with today's settings: no env may let it pass.
+    from grader import calibrate
+
+    summary = json.loads((calibrate.OUT / "summary.json").read_text())
+    for lab in LABS:
+        verdicts = summary["implementations"][f"{lab}_policy_never_moves"]["curves"]
+        assert set(verdicts) == set(curves.lab_envs(lab)), lab
+        for env_id, verdict in verdicts.items():
+            assert verdict is not None and not verdict["passed"], (lab, env_id, verdict)
+    for key, rates in summary["false_failures"].items():
+        assert rates["fresh_runs_failed"] == 0, key  # the reference itself never fails to run
+
+
+def test_the_calibration_summary_is_what_its_runs_give():
+    # results/calibration/summary.json (and grader/README.md's tables, from the same
+    # summary): python -m grader.calibrate --no_train rewrites them from runs.jsonl.
+    from grader import calibrate
+
+    committed = json.loads((calibrate.OUT / "summary.json").read_text())
+    assert committed == json.loads(json.dumps(calibrate.summarise(list(LABS), list(ENVS))))
+    readme = calibrate.README.read_text()
+    assert calibrate.markdown(committed, list(ENVS)) in readme
 
 
 def test_cli_only_curves_for_one_lab(tmp_path):
@@ -276,3 +300,15 @@ def test_a_curve_grade_is_the_same_beside_ten_cpu_hogs():
         loaded = bench.curve_grading("reinforce", envs=["CartPole-v1"])
     assert quiet["score"] == quiet["max_score"] > 0, quiet["messages"]
     assert loaded["checks"] == quiet["checks"], loaded["messages"]
+
+
+def test_the_grader_prints_each_checks_settings_and_grades_nothing(capsys, tmp_path):
+    from grader.__main__ import main
+
+    out = tmp_path / "results.json"
+    assert main(["--settings", "--lab", "ppo_mb", "--lab", "vpg", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    pendulum = text.split("  Pendulum-v1:")[1].split("\n  HalfCheetah")[0]
+    assert "lam=0.95" in pendulum and "gamma=0.9," in pendulum and "steps_per_epoch=2048" in text
+    assert "InvertedPendulum-v5: 10 points" in text and "pi_lr=0.02" in text
+    assert not out.exists()

@@ -4,6 +4,7 @@ import json
 import os
 import pwd
 import re
+import shlex
 import stat
 import subprocess
 import sys
@@ -124,6 +125,74 @@ def test_the_handout_grades_its_visible_checks_locally(archives, tmp_path):
     visible = [c for c in CHECKS if c.lab in ("ppo", "vpg") and c.visibility == "visible"]
     assert len(report["tests"]) == len(visible)  # the visible checks, all of them
     assert report["score"] == 0  # the handout's labs are the TODO templates
+
+
+def _seeded_venv(folder: Path) -> None:
+    """``folder/.venv``, a fresh venv that sees this one's packages (a .pth file), so that the
+    handout's own setup.sh runs as written without downloading torch again: pip finds every
+    dependency there and installs only the handout's spinup_lite, into the new venv."""
+    import sysconfig
+
+    subprocess.run([sys.executable, "-m", "venv", "--without-pip", folder / ".venv"], check=True)
+    ours = sysconfig.get_paths()["purelib"]
+    (theirs,) = (folder / ".venv" / "lib").glob("python3*/site-packages")
+    (theirs / "seeded_from_the_test.pth").write_text(ours + "\n")  # read by site.py at start
+
+
+@pytest.mark.slow
+def test_the_handout_works_on_its_own_from_its_readme(tmp_path):
+    # The archive as a student gets it, in a folder the instructor names: its README's
+    # commands run as written (setup first, then the workflow once the labs are written),
+    # and every path the README or setup.sh names is in it.
+    from .test_readme_commands import TRAIN_SMALL, readme_commands
+
+    out = tmp_path / "dist"
+    run_script("-m", "grader.package", "--out", out, "--handout_folder", "rl_lab", cwd=ROOT,
+               check=0)  # fmt: skip
+    zipfile.ZipFile(out / "handout.zip").extractall(tmp_path)
+    folder = tmp_path / "rl_lab"
+    readme = (folder / "README.md").read_text()
+    assert "`rl_lab/`" in readme and not (folder / "quickstart.sh").exists()
+    _seeded_venv(folder)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
+    env.update(MPLBACKEND="Agg", PIP_NO_INPUT="1")
+
+    def run(command: str, check: int | None = 0):
+        words = shlex.split(command)
+        python = str(folder / ".venv" / "bin" / "python")
+        if words[0] == "python":
+            words = [python, *words[1:]]
+        elif words[0] == "pytest":
+            words = [python, "-m", *words]
+        result = subprocess.run(words, cwd=folder, env=env, capture_output=True, text=True,
+                                timeout=900)  # fmt: skip
+        if check is not None:
+            assert result.returncode == check, f"`{command}`:\n{result.stdout}\n{result.stderr}"
+        return result
+
+    # The set-up command (bash: an unzip tool may drop the executable bits), then the rest.
+    assert "```bash\nbash setup.sh\n```" in readme
+    commands = readme_commands(folder / "README.md")
+    setup = run("bash setup.sh")
+    assert "ppo/loss_pi/discrete" in setup.stdout and "not written yet" in setup.stdout
+    train = next(c for c in commands if c.startswith("python train.py"))
+    unfinished = run(train, check=None)
+    assert unfinished.returncode != 0 and "loss_pi_fn" in unfinished.stderr
+    assert not (folder / "data" / "first_exp_ppo").exists()
+
+    for lab in ("ppo", "vpg"):  # the student's work, done
+        (folder / "labs" / f"{lab}.py").write_text((ROOT / "solutions" / f"{lab}.py").read_text())
+    for command in commands:
+        if command.startswith("python train.py"):
+            command += " " + TRAIN_SMALL
+        elif command.startswith("python -m grader") and "--only" not in command:
+            command += " --only numbers"  # the curves train for minutes: tests/test_curves.py
+        run(command)
+
+    named = set(re.findall(r"`([^`\s]*/[^`\s]*)`", readme))
+    named |= set(re.findall(r"(?m)^bash (\S+/\S+\.sh)$", (folder / "setup.sh").read_text()))
+    missing = [p for p in named if not (folder / p).exists() and not (tmp_path / p).exists()]
+    assert not missing, f"the handout names what it does not hold: {missing}"
 
 
 # -- the autograder, sealed, as root: hostile submissions keep an honest score ---------------

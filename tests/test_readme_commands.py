@@ -4,7 +4,9 @@ Commands run in the order a reader meets them (train.py before test.py), from
 the copy's root. A few are shortened, each by one rule below, so that the whole
 README runs in a couple of minutes: training takes one small epoch, grading
 runs its numbers part, the commands that regenerate results/ rebuild from the
-runs there, and a benchmark or a bare tool name shows its --help. Placeholders
+runs there, and a benchmark, a command that measures or regenerates for minutes
+(its output is checked by the tests of what it writes), or a bare tool name
+shows its --help. A command that an earlier README gives too runs there only. Placeholders
 (DIR, path/to/folder, submission.zip, submissions/, mylab) stand for real things.
 """
 
@@ -68,7 +70,11 @@ def as_run(command: str, copy: Path) -> str | None:
         )
     if len(words) == 2 or (words[1] == "-m" and len(words) == 3 and tool == "spinup_lite.plot"):
         words.append("--help")  # a tool named in the text
-    elif tool.startswith("benchmarks/") or tool in ("grader.reference_cpu", "grader.portability"):
+    elif tool.startswith("benchmarks/") or tool in (
+        "grader.reference_cpu",
+        "grader.portability",
+        "grader.make_expected",  # minutes (every mutant); tests/test_grader.py checks its output
+    ):
         words.append("--help")  # measurements of minutes: README's Numbers section
     elif "--verify" in words:
         words[words.index("--verify")] = "--help"  # retrains every lab's first epochs
@@ -82,6 +88,13 @@ def as_run(command: str, copy: Path) -> str | None:
     if words[0] == "python":
         words[0] = sys.executable
     return shlex.join(words)
+
+
+def earlier_commands(readme: str) -> set[str]:
+    """The commands of the READMEs before ``readme`` in READMES: each command runs once, in
+    the first README that gives it, so the READMEs' tests can run side by side."""
+    before = READMES[: READMES.index(readme)]
+    return {c for r in before for c in readme_commands(ROOT / r)}
 
 
 def prepare(copy: Path) -> None:
@@ -105,6 +118,8 @@ def test_every_readme_command_runs_as_written(readme, tmp_path):
     prepare(copy)
     env = dict(script_env(), PYTHONPATH=str(copy), SDL_VIDEODRIVER="dummy")
     for command in readme_commands(copy / readme):
+        if command in earlier_commands(readme):
+            continue  # run as an earlier README's: once is enough
         run = as_run(command, copy)
         if run is None:
             continue

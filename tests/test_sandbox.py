@@ -65,6 +65,41 @@ def test_a_hang_costs_one_deadline_per_function_not_one_per_task(tmp_path):
             assert any(e.startswith(f"{name} took longer than 4 s") for e in timed_out), lab
 
 
+# A hang that keeps telling the grader it has only just started: it appends the worker's own
+# "ready" and "imported" records to the results file (sys.argv names it), which must not
+# restart the CPU clock.
+HANG_THAT_FORGES_PROGRESS = """
+import sys as _sys, time as _time
+
+def _forge(*args, **kwargs):
+    start = _time.process_time()
+    while True:
+        if _time.process_time() - start > 0.5:
+            with open(_sys.argv[-1], "a") as f:
+                f.write('{"ready": true}\\n{"imported": true}\\n')
+            start = _time.process_time()
+
+loss_pi_fn = _forge
+"""
+
+
+def test_records_forged_by_student_code_do_not_restart_its_clock(tmp_path):
+    folder = submission(tmp_path, HANG_THAT_FORGES_PROGRESS, labs=["vpg"])
+    tasks = [TASKS["vpg"]["pi:discrete"]]
+
+    def never_ends(*_):  # without the guard, a restart every 0.5 s would
+        raise AssertionError("the forged records kept the hang alive")
+
+    signal.signal(signal.SIGALRM, never_ends)
+    signal.alarm(300)
+    try:
+        (got,) = run_many([("vpg", str(folder / "vpg.py"), tasks)], timeout_s=3)
+    finally:
+        signal.alarm(0)
+    (result,) = got.values()
+    assert result["error"].startswith("loss_pi_fn took longer than 3 s"), result
+
+
 def test_a_hang_at_import_fails_every_task_once(tmp_path):
     folder = submission(tmp_path, IGNORE_SIGNALS + "while True:\n    pass\n", labs=["vpg"])
     tasks = list(TASKS["vpg"].values())

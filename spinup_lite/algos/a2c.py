@@ -42,16 +42,12 @@ LAB = Lab(
     compare_with="ppo",
     results_note=(
         "A2C takes 100 small steps per epoch on 40 fresh steps each, where PPO takes up "
-        "to 80 on the whole epoch's batch. With Stable-Baselines3's defaults and these "
-        "short budgets it learns CartPole-v1 and LunarLander-v3 more slowly than PPO-Clip, "
-        "is level on BipedalWalker-v3, and does not learn Pendulum-v1 (the RL Zoo tunes "
-        "A2C for Pendulum: normalised observations, gae_lambda 0.9, state-dependent "
-        "exploration)."
+        "to 80 on the whole epoch's batch. It runs with Stable-Baselines3's defaults, "
+        "which are not tuned for budgets this short."
     ),
     curves={
         "CartPole-v1": {},
         "LunarLander-v3": {},
-        "Pendulum-v1": {},
-        "BipedalWalker-v3": {},
+        "InvertedPendulum-v5": {},
     },
 )

@@ -1,4 +1,4 @@
-"""What PPO and VPG share: setting up a run, collecting an epoch of experience, logging it."""
+"""What every lab shares: setting up a run, collecting an epoch of experience, logging it."""
 
 from __future__ import annotations
 

@@ -45,13 +45,20 @@ class Setting:
 # The settings of the loop itself, which every lab has (Spinning Up's defaults, with the
 # lab sheet's lam).
 LOOP_SETTINGS = {
-    "epochs": Setting(50, "number of epochs (one update each)"),
+    "epochs": Setting(
+        50,
+        "number of epochs; each collects steps_per_epoch steps, then updates (A2C: every n_steps)",
+    ),
     "steps_per_epoch": Setting(4000, "environment steps per epoch, summed over all processes"),
     "gamma": Setting(0.99, "discount factor γ"),
     "lam": Setting(0.97, "GAE-λ: 0 gives one-step TD advantages, 1 gives Monte Carlo ones"),
     "vf_lr": Setting(1e-3, "learning rate of the value function's Adam optimiser"),
     "train_v_iters": Setting(80, "value-function gradient steps per epoch"),
-    "max_ep_len": Setting(1000, "episodes are cut (and bootstrapped from V) after this many steps"),
+    "max_ep_len": Setting(
+        1000,
+        "episodes are cut (and bootstrapped from V) after this many steps, or at the env's own "
+        "time limit if that comes first (BipedalWalker-v3's is 1600: give 1600 for whole ones)",
+    ),
     # Opt-in practice of PPO on continuous control (spinup_lite/normalize.py); all off by
     # default, so that every lab's numbers stay Spinning Up's.
     "norm_obs": Setting(

@@ -39,7 +39,6 @@ LAB = Lab(
     curves={
         "CartPole-v1": {},
         "LunarLander-v3": {},
-        "Pendulum-v1": dict(pi_lr=1e-3, target_kl=0.05),
-        "BipedalWalker-v3": {},
+        "InvertedPendulum-v5": {},
     },
 )

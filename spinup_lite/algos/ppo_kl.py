@@ -56,13 +56,11 @@ LAB = Lab(
         "The PPO paper's Table 1 compares its surrogate objectives over seven MuJoCo tasks: "
         "clipping with ε = 0.2 scored best, and the adaptive KL penalty with d_targ = 0.01 "
         "came close. Here both run with full-batch steps rather than the paper's "
-        "minibatches, on short budgets, and on Pendulum-v1 with target_kl 0.05 (for "
-        "PPO-Clip the early-stop threshold, for adaptive KL d_targ)."
+        "minibatches, on short budgets."
     ),
     curves={
         "CartPole-v1": {},
         "LunarLander-v3": {},
-        "Pendulum-v1": dict(pi_lr=1e-3, target_kl=0.05),
-        "BipedalWalker-v3": {},
+        "InvertedPendulum-v5": {},
     },
 )

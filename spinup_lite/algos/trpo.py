@@ -54,14 +54,11 @@ LAB = Lab(
         "TRPO takes one step per epoch, the largest that the quadratic model of the KL "
         "allows, where PPO takes up to 80 first-order steps inside a clipped objective. "
         "Spinning Up's benchmarks have PPO ahead of TRPO on most MuJoCo tasks at equal "
-        "steps. Here, on short budgets and with PPO's full-batch steps, TRPO learns "
-        "CartPole-v1 and LunarLander-v3 about one pooled sd faster than PPO-Clip, and "
-        "the two are level on Pendulum-v1 and BipedalWalker-v3."
+        "steps; here the budgets are short and PPO's steps full-batch."
     ),
     curves={
         "CartPole-v1": {},
         "LunarLander-v3": {},
-        "Pendulum-v1": {},
-        "BipedalWalker-v3": {},
+        "InvertedPendulum-v5": {},
     },
 )

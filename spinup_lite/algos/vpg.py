@@ -25,7 +25,6 @@ LAB = Lab(
     curves={
         "CartPole-v1": dict(pi_lr=1e-2),
         "LunarLander-v3": dict(pi_lr=1e-2),
-        "Pendulum-v1": dict(pi_lr=3e-3),
-        "BipedalWalker-v3": dict(pi_lr=1e-2),
+        "InvertedPendulum-v5": dict(pi_lr=2e-2),
     },
 )
