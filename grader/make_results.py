@@ -146,25 +146,31 @@ def record_machine(made: bool) -> None:
 
 
 def reproduces(lab: str, folder: Path) -> str:
-    """Retrain the reference ``lab``'s seed 0 on its first env up to its first snapshot (the
-    whole run with --anneal_lr, whose learning rate depends on the run's length) into
-    ``folder``; "" if it is the committed run to the digit, else what differs."""
+    """Retrain the reference ``lab``'s seed 0 on its first env up to its first snapshot into
+    ``folder``; "" if it is the committed run to the digit, else what differs.
+
+    With --anneal_lr the learning rate of every update but the first depends on the run's
+    length, so a shorter run matches the committed one only for its first two epochs (the
+    first update's rate is the full one whatever the length): those two are compared, and
+    the snapshot is not."""
     from spinup_lite.algos import get_lab
 
     env_id = lab_envs(lab)[0]
     job = dict(curves.make_job(lab, SOLUTIONS / f"{lab}.py", env_id, 0), output_dir=str(folder))
     first = job["evaluation"]["epochs"][0]
-    if not get_lab(lab).resolve({})["anneal_lr"]:
-        job["settings"] = {**job["settings"], "epochs": first + 1}
-    job["evaluation"] = {**job["evaluation"], "epochs": [first]}
+    anneals = job["settings"].get("anneal_lr", get_lab(lab).all_settings()["anneal_lr"].default)
+    job["settings"] = {**job["settings"], "epochs": 2 if anneals else first + 1}
+    job["evaluation"] = {**job["evaluation"], "epochs": [] if anneals else [first]}
     (result,) = curves.train_all([job])
     if "error" in result:
         return result["error"]
     committed = read_progress(run_dir(env_id, lab, 0) / "progress.txt")["AverageEpRet"]
     ran = result["returns"]
     # progress.txt keeps 6 significant digits.
-    if len(ran) <= first or not np.allclose(ran, committed[: len(ran)], rtol=1e-5, atol=0):
+    if len(ran) < 2 or not np.allclose(ran, committed[: len(ran)], rtol=1e-5, atol=0):
         return f"{lab} on {env_id}: AverageEpRet {ran} against the committed {list(committed)}"
+    if anneals:
+        return ""
     evaluated = json.loads((run_dir(env_id, lab, 0) / "evaluation.json").read_text())
     if not np.allclose(result["evaluated"][0], evaluated["evaluated"][0]):
         return f"{lab} on {env_id}: the first snapshot plays differently"

@@ -285,6 +285,7 @@ def test_every_cpu_limit_is_a_stated_factor_above_the_reference():
 
 
 @pytest.mark.slow
+@pytest.mark.load
 def test_a_curve_grade_is_the_same_beside_ten_cpu_hogs():
     # The limits are CPU time: a loaded machine makes grading slower, not different. One
     # lab on one env keeps it short (benchmarks/grading_under_load.py grades a whole lab).

@@ -3,7 +3,8 @@
 Commands run in the order a reader meets them (train.py before test.py), from
 the copy's root. A few are shortened, each by one rule below, so that the whole
 README runs in a couple of minutes: training takes one small epoch, grading
-runs its numbers part, the commands that regenerate results/ rebuild from the
+(one submission or a gradebook) runs its numbers part, the robustness evaluator
+plays one episode per condition, the commands that regenerate results/ rebuild from the
 runs there, and a benchmark, a command that measures or regenerates for minutes
 (its output is checked by the tests of what it writes), or a bare tool name
 shows its --help. A command that an earlier README gives too runs there only. Placeholders
@@ -83,8 +84,14 @@ def as_run(command: str, copy: Path) -> str | None:
         words.append("--overwrite")
     elif tool in ("grader.make_results", "grader.calibrate", "grader.lab_sheet"):
         words.append("--no_train")
-    elif tool == "grader" and "--only" not in words and "notebook1" not in words:
+    elif (
+        tool in ("grader", "grader.gradebook")
+        and "--only" not in words
+        and ("notebook1" not in words)
+    ):
         words += ["--only", "numbers"]
+    elif tool == "spinup_lite.evaluate" and "--episodes" in words:
+        words[words.index("--episodes") + 1] = "1"
     if words[0] == "python":
         words[0] = sys.executable
     return shlex.join(words)
