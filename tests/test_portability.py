@@ -20,11 +20,6 @@ from spinup_lite.algos import LABS
 SPREAD_FLOOR = 1e3 * np.finfo(np.float64).eps
 
 
-# The tests that read the measurement share one pytest worker (run_tests.sh's --dist
-# loadgroup), so that it is made once: it grades every lab under every kernel.
-measures = pytest.mark.xdist_group("portability_measurement")
-
-
 @pytest.fixture(scope="module")
 def measured():
     return portability.measure()
@@ -37,7 +32,6 @@ def test_the_reference_scores_every_numbers_check_under_every_kernel(kernel):
     assert [(g.check.name, g.result.message) for g in graded if not g.result.passed] == []
 
 
-@measures
 def test_the_spread_across_kernels_is_far_below_the_tolerance(measured):
     report = portability.report(measured)
     for kernel, labs in measured["spread"].items():
@@ -45,7 +39,6 @@ def test_the_spread_across_kernels_is_far_below_the_tolerance(measured):
             assert spread * portability.MARGIN <= portability.TOLERANCE, (kernel, lab, report)
 
 
-@measures
 def test_every_discrete_outcome_is_far_from_its_threshold(measured):
     spread = max([SPREAD_FLOOR] + [v for s in measured["spread"].values() for v in s.values()])
     report = portability.report(measured)
@@ -57,7 +50,6 @@ def test_every_discrete_outcome_is_far_from_its_threshold(measured):
             assert margin >= portability.MARGIN * spread, (lab, tid, what, margin, report)
 
 
-@measures
 def test_the_committed_measurement_is_what_the_code_gives(measured):
     """results/portability.json (python -m grader.portability) holds these margins: a margin
     is a property of the cases and the reference, the same on any CPU to within the spread."""
