@@ -47,7 +47,8 @@ def parse_hidden_sizes(words: list[str]) -> list[int]:
     return sizes
 
 
-H = "hidden_sizes"
+def hidden_widths(lab) -> str:
+    return " ".join(map(str, lab.network_defaults()["hidden_sizes"]))
 
 
 def lab_defaults(of) -> str:
@@ -81,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="N",
         default=argparse.SUPPRESS,
         help="hidden layer widths of actor and critic: --hid 64 64 or --hid [64,64] "
-        f"(default: {lab_defaults(lambda lab: ' '.join(map(str, lab.network_defaults()[H])))})",
+        f"(default: {lab_defaults(hidden_widths)})",
     )
     parser.add_argument(
         "--act",
