@@ -12,12 +12,18 @@ import pytest
 
 from grader import portability
 from grader.grade import grade
+from grader.labs import TASKS
 from grader.sandbox import ROOT
 from spinup_lite.algos import LABS
 
 # Where no other kernel can be forced (one setting only), the margins must still clear a
 # spread this large: a thousand float64 ulps.
 SPREAD_FLOOR = 1e3 * np.finfo(np.float64).eps
+
+
+# The tests that read the measurement share one pytest worker (run_tests.sh's --dist
+# loadgroup), so that it is made once: it grades every lab under every kernel.
+measures = pytest.mark.xdist_group("portability_measurement")
 
 
 @pytest.fixture(scope="module")
@@ -32,6 +38,7 @@ def test_the_reference_scores_every_numbers_check_under_every_kernel(kernel):
     assert [(g.check.name, g.result.message) for g in graded if not g.result.passed] == []
 
 
+@measures
 def test_the_spread_across_kernels_is_far_below_the_tolerance(measured):
     report = portability.report(measured)
     for kernel, labs in measured["spread"].items():
@@ -39,6 +46,7 @@ def test_the_spread_across_kernels_is_far_below_the_tolerance(measured):
             assert spread * portability.MARGIN <= portability.TOLERANCE, (kernel, lab, report)
 
 
+@measures
 def test_every_discrete_outcome_is_far_from_its_threshold(measured):
     spread = max([SPREAD_FLOOR] + [v for s in measured["spread"].values() for v in s.values()])
     report = portability.report(measured)
@@ -50,6 +58,7 @@ def test_every_discrete_outcome_is_far_from_its_threshold(measured):
             assert margin >= portability.MARGIN * spread, (lab, tid, what, margin, report)
 
 
+@measures
 def test_the_committed_measurement_is_what_the_code_gives(measured):
     """results/portability.json (python -m grader.portability) holds these margins: a margin
     is a property of the cases and the reference, the same on any CPU to within the spread."""
@@ -61,3 +70,14 @@ def test_the_committed_measurement_is_what_the_code_gives(measured):
         for tid, (what, margin) in tasks.items():
             assert committed["margins"][lab][tid][0] == what
             assert committed["margins"][lab][tid][1] == pytest.approx(margin, rel=1e-3, abs=1e-9)
+
+
+def test_running_a_task_in_process_leaves_the_task_as_it_was():
+    """The margins run tasks in the test's own process; a task's starting state (ppo_kl's β)
+    must come back unchanged, or every later grading from this process starts from the
+    state the reference ended in."""
+    import copy
+
+    before = copy.deepcopy(TASKS["ppo_kl"])
+    portability.margins(["ppo_kl"])
+    assert TASKS["ppo_kl"] == before

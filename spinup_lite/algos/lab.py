@@ -211,7 +211,9 @@ class UpdateContext(SimpleNamespace):
 
     @classmethod
     def build(cls, lab: Lab, ac, logger, settings: dict, state: dict | None = None):
-        state = lab.initial_state(settings) if state is None else state
+        # A copy: the lab's state changes every epoch, and a caller's dict (a grading task's
+        # starting state, say) must stay what it was.
+        state = lab.initial_state(settings) if state is None else dict(state)
         return cls(
             ac=ac,
             logger=logger,
