@@ -17,12 +17,13 @@ import os
 import re
 import shutil
 import sys
+import typing
 from dataclasses import dataclass
 
 from spinup_lite.actor_critic import ACTIVATIONS
 from spinup_lite.algos import LABS, get_lab, train
 from spinup_lite.algos.common import epoch_layout
-from spinup_lite.algos.lab import LOOP_SETTINGS, LabContractError
+from spinup_lite.algos.lab import LabContractError, LoopSettings, described
 from spinup_lite.cli import add_bool_flag
 from spinup_lite.envs import VECTOR_MODES, UnknownEnvError, make_env, resolve_env_id
 from spinup_lite.impl import (
@@ -41,14 +42,10 @@ from spinup_lite.presets import PRESETS
 
 def parse_hidden_sizes(words: list[str]) -> list[int]:
     """Accept ``--hid 64 64``, ``--hid [64,64]`` and ``--hid "[64, 64]"``."""
-    sizes = [int(n) for n in re.findall(r"-?\d+", " ".join(words))]
+    sizes = [int(n) for n in re.findall(r"-?\d+", " ".join(map(str, words)))]
     if not sizes or min(sizes) < 1:
         raise argparse.ArgumentTypeError(f"--hid needs positive layer widths, got {words}")
     return sizes
-
-
-def hidden_widths(lab) -> str:
-    return " ".join(map(str, lab.network_defaults()["hidden_sizes"]))
 
 
 def lab_defaults(of) -> str:
@@ -76,14 +73,6 @@ def build_parser() -> argparse.ArgumentParser:
         help="the lab: " + ", ".join(f"{n} ({lab.title})" for n, lab in LABS.items()),
     )
     parser.add_argument("--exp_name", required=True, help="name of the experiment folder")
-    parser.add_argument(
-        "--hid",
-        nargs="+",
-        metavar="N",
-        default=argparse.SUPPRESS,
-        help="hidden layer widths of actor and critic: --hid 64 64 or --hid [64,64] "
-        f"(default: {lab_defaults(hidden_widths)})",
-    )
     parser.add_argument(
         "--act",
         default="tanh",
@@ -161,56 +150,81 @@ def add_setting_flags(parser) -> None:
         "lab": parser.add_argument_group("settings of some labs (each lab's default given)"),
     }
     for row in setting_rows():
-        add_setting_flag(
-            groups[row.group], row.name, row.default, f"{row.help} (default: {row.defaults})"
-        )
+        add_setting_flag(groups[row.group], row)
+
+
+# A setting whose flag is not its name.
+FLAGS = {"hidden_sizes": "hid"}
+
+
+def flag_of(name: str) -> str:
+    """The flag's name (and args' attribute) of setting ``name``: ``hid`` for hidden_sizes."""
+    return FLAGS.get(name, name)
 
 
 @dataclass(frozen=True)
 class SettingRow:
     """One setting as train.py offers it: its flag's help, and its default for each lab."""
 
-    name: str
+    name: str  # the setting's (the field of the labs' settings dataclasses)
+    flag: str  # "--hid"
     group: str  # "loop": every lab has it; "lab": only some labs do
-    default: float | int | bool  # what its flag's type follows
+    kind: type  # its field's type: bool, int, float, str or tuple (of layer widths)
+    choices: tuple | None
     defaults: str  # "0.97; ppo_mb 0.95", or "ppo 0.2, ppo_mb 0.2"
     help: str
 
 
 def show(value) -> str:
-    return str(value) if isinstance(value, bool) else f"{value:g}"
+    if isinstance(value, bool | str):
+        return str(value)
+    if isinstance(value, tuple):
+        return " ".join(map(str, value))
+    return f"{value:g}"
 
 
 def setting_rows() -> list[SettingRow]:
-    """Every setting of the loop, then every lab's own: what the flags and README's flag
-    table (python -m tools.make_docs) both say."""
-    rows = []
-    for name, s in LOOP_SETTINGS.items():
-        own = [f"; {lab.name} {show(lab.settings[name].default)}" for lab in LABS.values()
-               if name in lab.settings]  # fmt: skip
-        rows.append(SettingRow(name, "loop", s.default, show(s.default) + "".join(own), s.help))
-    uses: dict[str, list] = {}
+    """Every setting of the loop, then every lab's own, from the labs' settings dataclasses:
+    what the flags and README's flag table (python tools/make_docs.py) both say."""
+    by_name: dict[str, list] = {}  # name -> [(lab, its default)], in the order declared
     for lab in LABS.values():
-        for name, s in lab.settings.items():
-            if name not in LOOP_SETTINGS:  # a lab's own default for one: in the loop's row
-                uses.setdefault(name, []).append((lab.name, s))
-    for name, by_lab in uses.items():
-        helps = {s.help for _, s in by_lab}
-        text = by_lab[0][1].help if len(helps) == 1 else "; ".join(
-            f"{lab}: {s.help}" for lab, s in by_lab)  # fmt: skip
-        defaults = ", ".join(f"{lab} {show(s.default)}" for lab, s in by_lab)
-        rows.append(SettingRow(name, "lab", by_lab[0][1].default, defaults, text))
-    return rows
+        for name, value in lab.defaults().items():
+            by_name.setdefault(name, []).append((lab, value))
+    rows = []
+    for name, by_lab in by_name.items():
+        first = by_lab[0][0]
+        kind = typing.get_type_hints(first.settings)[name]
+        kind = tuple if typing.get_origin(kind) is tuple else kind
+        helps = {lab.name: described(lab.settings, name)["help"] for lab, _ in by_lab}
+        if len(set(helps.values())) == 1:
+            text = helps[first.name]
+        else:
+            text = "; ".join(f"{lab}: {h}" for lab, h in helps.items())
+        if name in LoopSettings.__dataclass_fields__:
+            loop = getattr(LoopSettings, name)
+            own = [f"; {lab.name} {show(v)}" for lab, v in by_lab if v != loop]
+            group, defaults = "loop", show(loop) + "".join(own)
+        else:
+            group, defaults = "lab", ", ".join(f"{lab.name} {show(v)}" for lab, v in by_lab)
+        choices = described(first.settings, name).get("choices")
+        rows.append(SettingRow(name, f"--{flag_of(name)}", group, kind, choices, defaults, text))
+    return sorted(rows, key=lambda row: row.group != "loop")
 
 
-def add_setting_flag(group, name: str, default, text: str) -> None:
-    """``--name``, read as the default's type: a yes/no setting takes --x, --x False and
-    --no-x (spinup_lite.cli.add_bool_flag). SUPPRESS: a flag that was not given takes the
-    chosen lab's own default (parse_args)."""
-    if isinstance(default, bool):
-        add_bool_flag(group, f"--{name}", argparse.SUPPRESS, text)
+def add_setting_flag(group, row: SettingRow) -> None:
+    """The flag of one setting, read as its field's type: a yes/no setting takes --x,
+    --x False and --no-x (spinup_lite.cli.add_bool_flag), layer widths --hid 64 64 or
+    --hid [64,64] (parse_hidden_sizes, in main). SUPPRESS: a flag that was not given takes
+    the chosen lab's own default (parse_args)."""
+    text = f"{row.help} (default: {row.defaults})"
+    if row.kind is bool:
+        add_bool_flag(group, row.flag, argparse.SUPPRESS, text)
+    elif row.kind is tuple:
+        group.add_argument(row.flag, nargs="+", metavar="N", default=argparse.SUPPRESS, help=text)
     else:
-        group.add_argument(f"--{name}", type=type(default), default=argparse.SUPPRESS, help=text)
+        group.add_argument(
+            row.flag, type=row.kind, choices=row.choices, default=argparse.SUPPRESS, help=text
+        )
 
 
 def run_dir(args) -> str:
@@ -234,9 +248,9 @@ def check_before_start(args):
     lab = get_lab(args.algo)
     if args.num_envs is None:
         args.num_envs = lab.num_envs
-    own = lab.all_settings()
+    own = lab.defaults()
     # A2C's epoch is a whole number of rollouts of n_steps; the other labs' is one.
-    n_steps = getattr(args, "n_steps", own["n_steps"].default) if "n_steps" in own else None
+    n_steps = getattr(args, "n_steps", own["n_steps"]) if "n_steps" in own else None
     try:
         epoch_layout(args.steps_per_epoch, args.cpu, args.num_envs, n_steps)
     except ValueError as exc:
@@ -275,20 +289,16 @@ def algo_kwargs(args) -> dict:
     """The arguments of :func:`spinup_lite.algos.train` for this run."""
     lab = get_lab(args.algo)
     given = vars(args)
+    own = lab.setting_fields()
     ignored = [
-        n
-        for lab_ in LABS.values()
-        for n in lab_.settings
-        if n in given and n not in lab.all_settings()
+        row.flag for row in setting_rows() if row.name not in own and flag_of(row.name) in given
     ]
     if ignored and proc_id() == 0:
-        flags = ", ".join(f"--{n}" for n in dict.fromkeys(ignored))
-        print(f"Note: {args.algo} has no setting {flags}; ignored.", file=sys.stderr)
-    settings = {name: given[name] for name in lab.all_settings() if name in given}
+        print(f"Note: {args.algo} has no setting {', '.join(ignored)}; ignored.", file=sys.stderr)
+    settings = {name: given[flag_of(name)] for name in own if flag_of(name) in given}
     return dict(
         settings,
         env_id=args.env,
-        hidden_sizes=args.hid,
         activation=args.act,
         seed=args.seed,
         num_envs=args.num_envs,
@@ -313,26 +323,23 @@ def parse_args(argv=None):
     parser = build_parser()
     args = parser.parse_args(argv)
     if args.preset:
-        preset = dict(PRESETS[args.preset])
-        if "hidden_sizes" in preset:
-            preset["hid"] = [str(n) for n in preset.pop("hidden_sizes")]
-        parser.set_defaults(**preset)
+        parser.set_defaults(**{flag_of(k): v for k, v in PRESETS[args.preset].items()})
         args = parser.parse_args(argv)
-    lab = get_lab(args.algo)
-    for name, s in lab.all_settings().items():
-        if name in LOOP_SETTINGS and not hasattr(args, name):
-            setattr(args, name, s.default)
-    if getattr(args, "hid", None) is None:
-        args.hid = [str(n) for n in lab.network_defaults()["hidden_sizes"]]
+    # The loop's settings are read before training (the epoch's layout, --norm_obs's
+    # check): the ones not given take the lab's defaults.
+    defaults = get_lab(args.algo).defaults()
+    for name in LoopSettings.__dataclass_fields__:
+        if not hasattr(args, flag_of(name)):
+            setattr(args, flag_of(name), defaults[name])
+    try:
+        args.hid = parse_hidden_sizes(args.hid)
+    except argparse.ArgumentTypeError as exc:
+        parser.error(str(exc))
     return args
 
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    try:
-        args.hid = parse_hidden_sizes(args.hid)
-    except argparse.ArgumentTypeError as exc:
-        sys.exit(f"error: {exc}")
     if os.environ.get("SPINUP_LITE_IN_MPI") == "1":
         # A worker started by mpi_fork: the parent has checked everything and printed
         # any notice already.

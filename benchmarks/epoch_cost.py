@@ -74,7 +74,7 @@ def main():
     parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
 
-    steps = get_lab(args.algos[0]).all_settings()["steps_per_epoch"].default
+    steps = get_lab(args.algos[0]).defaults()["steps_per_epoch"]
     raw = statistics.median(raw_env_rate(args.env, steps) for _ in range(args.repeats))
     raw_epoch = steps / raw
     costs = {algo: ([], []) for algo in args.algos}

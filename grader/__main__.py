@@ -90,12 +90,8 @@ def curve_settings(labs: list[str]) -> str:
         declared = get_lab(lab)
         lines.append(f"{lab}:")
         for env_id in curves.lab_envs(lab):
-            given = dict(curves.settings(lab, env_id))
-            network = declared.network_defaults()
-            if "hidden_sizes" in given:  # a network keyword, not a lab setting
-                network["hidden_sizes"] = given.pop("hidden_sizes")
-            every = {**declared.resolve(given), **network}
             given = curves.settings(lab, env_id)
+            every = declared.resolve(given)
             lines += [
                 f"  {env_id}: {curves.points(lab, env_id):g} points, "
                 f"{curves.ENVS[env_id]['cpu_s']} CPU s a run, seeds "

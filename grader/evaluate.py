@@ -151,10 +151,9 @@ def evaluate_run(job: dict) -> list[list[float]]:
     one list of ``job['evaluation']['episodes']`` returns per snapshot epoch."""
     spec = job["evaluation"]
     lab, given = get_lab(job["lab"]), job["settings"]
-    # The lab's own settings (norm_obs, max_ep_len), with its defaults, and the network's.
+    # The lab's settings (norm_obs, max_ep_len, the network's shape), with its defaults.
     settings = {
-        **lab.resolve({k: v for k, v in given.items() if k in lab.all_settings()}),
-        "hidden_sizes": given.get("hidden_sizes", list(lab.network_defaults()["hidden_sizes"])),
+        **lab.resolve({k: v for k, v in given.items() if k in lab.setting_fields()}),
         "activation": given.get("activation", "tanh"),
     }
     env = make_env(job["env_id"], quiet=True)

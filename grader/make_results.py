@@ -158,7 +158,7 @@ def reproduces(lab: str, folder: Path) -> str:
     env_id = lab_envs(lab)[0]
     job = dict(curves.make_job(lab, SOLUTIONS / f"{lab}.py", env_id, 0), output_dir=str(folder))
     first = job["evaluation"]["epochs"][0]
-    anneals = job["settings"].get("anneal_lr", get_lab(lab).all_settings()["anneal_lr"].default)
+    anneals = job["settings"].get("anneal_lr", get_lab(lab).defaults()["anneal_lr"])
     job["settings"] = {**job["settings"], "epochs": 2 if anneals else first + 1}
     job["evaluation"] = {**job["evaluation"], "epochs": [] if anneals else [first]}
     (result,) = curves.train_all([job])

@@ -71,10 +71,10 @@ def test_a_rollout_is_what_the_envs_did(monkeypatch):
 
 def test_the_defaults_are_stable_baselines3s():
     lab = get_lab("a2c")
-    s = lab.all_settings()
-    assert lab.num_envs == 8 and s["n_steps"].default == 5
-    assert (s["lr"].default, s["vf_coef"].default, s["ent_coef"].default) == (7e-4, 0.5, 0.0)
-    assert s["max_grad_norm"].default == 0.5 and s["gamma"].default == 0.99
+    s = lab.defaults()
+    assert lab.num_envs == 8 and s["n_steps"] == 5
+    assert (s["lr"], s["vf_coef"], s["ent_coef"]) == (7e-4, 0.5, 0.0)
+    assert s["max_grad_norm"] == 0.5 and s["gamma"] == 0.99
     optimizer = torch.optim.RMSprop  # one, over both networks
     from spinup_lite.actor_critic import MLPActorCritic
     from spinup_lite.algos.lab import make_optimizers

@@ -268,10 +268,10 @@ BOOL_SPELLINGS = [
 
 def _bool_settings():
     return [
-        (lab.name, name, s.default)
+        (lab.name, name, default)
         for lab in LABS.values()
-        for name, s in lab.all_settings().items()
-        if isinstance(s.default, bool)
+        for name, default in lab.defaults().items()
+        if isinstance(default, bool)
     ]
 
 

@@ -122,11 +122,12 @@ def test_video_recording(workdir):
 
 def tiny_run(algo, env_id="CartPole-v1", seed=0, **kwargs):
     settings = dict(steps_per_epoch=300, epochs=2, train_v_iters=3, quiet=True, seed=seed)
-    if "train_pi_iters" in get_lab(algo).settings:
+    if "train_pi_iters" in get_lab(algo).setting_fields():
         settings["train_pi_iters"] = 3
     if get_lab(algo).num_envs > 1:  # A2C's 8 envs: 300 steps would not divide among them
         settings["num_envs"] = 2
-    if "num_minibatches" in get_lab(algo).settings:  # ppo_mb's 32 would not divide 300 either
+    # ppo_mb's 32 minibatches would not divide 300 steps either
+    if "num_minibatches" in get_lab(algo).setting_fields():
         settings["num_minibatches"] = 4
     return train(get_lab(algo), load_impl(algo, "solutions"), env_id, **{**settings, **kwargs})
 

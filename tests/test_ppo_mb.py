@@ -80,20 +80,13 @@ def test_an_update_takes_epochs_times_minibatches_steps(monkeypatch):
 
 
 def test_the_defaults_are_cleanrls(tmp_path):
-    s = LAB.all_settings()
-    assert (s["steps_per_epoch"].default, s["lam"].default, s["gamma"].default) == (
-        2048,
-        0.95,
-        0.99,
-    )
-    assert (s["update_epochs"].default, s["num_minibatches"].default) == (10, 32)
-    assert (s["lr"].default, s["clip_ratio"].default, s["ent_coef"].default) == (3e-4, 0.2, 0.0)
-    assert (s["vf_coef"].default, s["max_grad_norm"].default, s["clip_vloss"].default) == (
-        0.5,
-        0.5,
-        True,
-    )
-    assert s["norm_obs"].default and s["norm_reward"].default and s["anneal_lr"].default
+    s = LAB.defaults()
+    assert (s["steps_per_epoch"], s["lam"], s["gamma"]) == (2048, 0.95, 0.99)
+    assert (s["update_epochs"], s["num_minibatches"]) == (10, 32)
+    assert (s["lr"], s["clip_ratio"], s["ent_coef"]) == (3e-4, 0.2, 0.0)
+    assert (s["hidden_sizes"], s["init"], s["log_std"]) == ((64, 64), "orthogonal", 0.0)
+    assert (s["vf_coef"], s["max_grad_norm"], s["clip_vloss"]) == (0.5, 0.5, True)
+    assert s["norm_obs"] and s["norm_reward"] and s["anneal_lr"]
     argv = ["--env", "Pendulum-v1", "--algo", "ppo_mb", "--exp_name", "d", "--impl", "solutions",
             "--data_dir", str(tmp_path), "--epochs", "1", "--no_plot"]  # fmt: skip
     assert train_script.main(argv) == 0
@@ -110,12 +103,8 @@ def test_a_flag_given_beats_the_labs_default_and_other_labs_keep_spinning_ups(tm
                                     "x", "--steps_per_epoch", "1024", "--no-norm_obs"])  # fmt: skip
     assert args.steps_per_epoch == 1024 and args.norm_obs is False and args.lam == 0.95
     args = train_script.parse_args(["--env", "Pendulum-v1", "--algo", "ppo", "--exp_name", "x"])
-    assert (args.steps_per_epoch, args.lam, args.norm_obs, args.hid) == (
-        4000,
-        0.97,
-        False,
-        ["32", "32"],
-    )
+    expected = (4000, 0.97, False, [32, 32])
+    assert (args.steps_per_epoch, args.lam, args.norm_obs, args.hid) == expected
 
 
 def test_one_adam_with_eps_1e5_over_both_networks():

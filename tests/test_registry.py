@@ -1,6 +1,7 @@
 """Every registered lab has every part, and an unknown lab name is a clear error."""
 
 import json
+import re
 
 import pytest
 
@@ -50,8 +51,8 @@ def test_every_column_a_lab_declares_is_in_its_table(name):
 
     lab = get_lab(name)
     small = {"steps_per_epoch": 200, "epochs": 1, "train_v_iters": 2}
-    small.update({"train_pi_iters": 2} if "train_pi_iters" in lab.settings else {})
-    small.update({"num_minibatches": 4} if "num_minibatches" in lab.settings else {})
+    small.update({"train_pi_iters": 2} if "train_pi_iters" in lab.setting_fields() else {})
+    small.update({"num_minibatches": 4} if "num_minibatches" in lab.setting_fields() else {})
     (row,) = train(lab, load_impl(name, "solutions"), "CartPole-v1", quiet=True, **small)
     assert set(lab.columns) <= set(row)
 
@@ -68,3 +69,48 @@ def test_an_unknown_lab_is_an_error_that_lists_the_known_ones():
 def test_an_unknown_setting_is_an_error_that_lists_the_lab_settings():
     with pytest.raises(TypeError, match="has no setting clip_ratio; its settings are"):
         get_lab("vpg").resolve({"clip_ratio": 0.2})
+
+
+@pytest.mark.parametrize("name", sorted(LABS))
+def test_a_labs_settings_are_one_typed_dataclass_that_extends_the_loops(name):
+    import dataclasses
+
+    from spinup_lite.algos.lab import LoopSettings, described
+
+    lab = get_lab(name)
+    assert issubclass(lab.settings, LoopSettings)
+    assert lab.settings.__dataclass_params__.frozen
+    fields = lab.setting_fields()
+    assert list(fields)[: len(dataclasses.fields(LoopSettings))] == [
+        f.name for f in dataclasses.fields(LoopSettings)
+    ]
+    for field_name in fields:  # train.py --help and README's flag table say each one
+        assert described(lab.settings, field_name).get("help"), field_name
+
+
+@pytest.mark.parametrize(
+    ("given", "says"),
+    [
+        ({"epochs": 2.5}, "setting epochs must be a whole number, not 2.5"),
+        ({"norm_obs": "False"}, "setting norm_obs must be True or False, not 'False'"),
+        ({"gamma": True}, "setting gamma must be a number"),
+        ({"init": "xavier"}, "setting init must be 'default' or 'orthogonal', not 'xavier'"),
+        ({"hidden_sizes": [64, 0]}, "setting hidden_sizes must be a list of positive"),
+    ],
+)
+def test_a_setting_of_the_wrong_type_is_an_error_that_names_it(given, says):
+    with pytest.raises(TypeError, match=re.escape(says)):
+        get_lab("ppo").resolve(given)
+    # What the right types become: a float from an int, a tuple of widths from a list
+    resolved = get_lab("ppo").resolve({"gamma": 1, "hidden_sizes": [8]})
+    assert (resolved["gamma"], resolved["hidden_sizes"]) == (1.0, (8,))
+
+
+def test_every_curve_checks_and_presets_settings_are_fields_of_the_labs_they_set():
+    from spinup_lite.presets import PRESETS
+
+    for name in LABS:
+        for env_id in curves.lab_envs(name):
+            get_lab(name).resolve(curves.settings(name, env_id))  # raises on a name or type
+        for preset in PRESETS.values():
+            get_lab(name).resolve(preset)

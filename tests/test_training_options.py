@@ -153,7 +153,7 @@ def test_anneal_lr_decays_every_learning_rate_linearly_to_zero(lab, settings):
     updates = len(seen)
     assert updates == (2 if lab.name == "ppo" else 4)
     for arg, (_, lr_setting, _) in lab.optimizers.items():
-        base = lab.all_settings()[lr_setting].default
+        base = lab.defaults()[lr_setting]
         expected = [base * (1 - k / updates) for k in range(updates)]
         assert [s[arg] for s in seen] == pytest.approx(expected)
 
@@ -228,25 +228,29 @@ def test_norm_obs_on_a_discrete_observation_space_is_a_clear_error(tmp_path, cap
 
 def test_a_lab_may_have_its_own_defaults_for_the_loop_and_the_network(monkeypatch, tmp_path):
     from spinup_lite.algos import LABS
-    from spinup_lite.algos.lab import Setting
 
-    own = dataclasses.replace(
-        PPO,
-        name="ppo_own",
-        settings={**PPO.settings, "steps_per_epoch": Setting(2048, "steps"),
-                  "norm_obs": Setting(True, "normalise")},
-        network=dict(hidden_sizes=(64, 64), init="orthogonal", log_std=0.0),
-    )  # fmt: skip
+    @dataclasses.dataclass(frozen=True)
+    class Own(PPO.settings):
+        steps_per_epoch: int = 2048
+        norm_obs: bool = True
+        hidden_sizes: tuple[int, ...] = (64, 64)
+        init: str = "orthogonal"
+        log_std: float = 0.0
+
+    own = dataclasses.replace(PPO, name="ppo_own", settings=Own)
     monkeypatch.setitem(LABS, "ppo_own", own)
     base = ["--env", "CartPole-v1", "--exp_name", "x"]
-    args = train_script.parse_args([*base, "--algo", "ppo_own"])
-    assert (args.steps_per_epoch, args.norm_obs, args.hid, args.lam) == (2048, True, ["64", "64"],
-                                                                        0.97)  # fmt: skip
-    given = ["--steps_per_epoch", "1000", "--no-norm_obs", "--hid", "16"]
-    args = train_script.parse_args([*base, "--algo", "ppo_own", *given])
-    assert (args.steps_per_epoch, args.norm_obs, args.hid) == (1000, False, ["16"])
-    args = train_script.parse_args([*base, "--algo", "ppo"])  # the others keep Spinning Up's
-    assert (args.steps_per_epoch, args.norm_obs, args.hid) == (4000, False, ["32", "32"])
+
+    def trained_with(algo, *flags):
+        given = train_script.algo_kwargs(train_script.parse_args([*base, "--algo", algo, *flags]))
+        s = LABS[algo].resolve({k: v for k, v in given.items() if k in Own.__dataclass_fields__})
+        return s["steps_per_epoch"], s["norm_obs"], s["hidden_sizes"], s["init"], s["lam"]
+
+    assert trained_with("ppo_own") == (2048, True, (64, 64), "orthogonal", 0.97)
+    given = ["--steps_per_epoch", "1000", "--no-norm_obs", "--hid", "16", "--init", "default"]
+    assert trained_with("ppo_own", *given) == (1000, False, (16,), "default", 0.97)
+    # the others keep Spinning Up's
+    assert trained_with("ppo") == (4000, False, (32, 32), "default", 0.97)
 
     train(own, SOLUTION, "CartPole-v1", epochs=1, steps_per_epoch=200, quiet=True,
           output_dir=str(tmp_path))  # fmt: skip

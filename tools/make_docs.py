@@ -43,7 +43,7 @@ def flag_table() -> str:
     import train
 
     parser = train.build_parser()
-    settings = {f"--{row.name}": row for row in train.setting_rows()}
+    settings = {row.flag: row for row in train.setting_rows()}
     rows = ["| flag | default | meaning |", "|---|---|---|"]
     for action in parser._actions:  # argparse keeps them in the order they were added
         if not action.option_strings or action.help == argparse.SUPPRESS:
@@ -53,7 +53,7 @@ def flag_table() -> str:
             continue
         row = settings.get(flag)
         meaning = row.help if row else action.help
-        if row and isinstance(row.default, bool):  # the script's own say so in their help
+        if row and row.kind is bool:  # the script's own say so in their help
             meaning += f" (`--no-{row.name}`: off)"
         given = re.search(r"\s*\(default: ([^()]*)\)$", meaning)
         if row:

@@ -11,7 +11,9 @@ not used: the returns are the student's, and the critic learns in the same
 step as the actor.
 """
 
-from .lab import Lab, Setting
+from dataclasses import dataclass
+
+from .lab import Lab, LoopSettings, setting
 
 
 def update(impl, data, ctx):
@@ -22,21 +24,24 @@ def update(impl, data, ctx):
     )  # fmt: skip
 
 
+@dataclass(frozen=True)
+class A2CSettings(LoopSettings):
+    lr: float = setting(7e-4, "learning rate of the RMSprop optimiser over both networks")
+    n_steps: int = setting(5, "steps of each env per update: the n of the n-step returns")
+    ent_coef: float = setting(0.0, "weight of the entropy bonus in the policy loss")
+    vf_coef: float = setting(0.5, "weight of the value loss in the summed loss")
+    max_grad_norm: float = setting(
+        0.5, "the global gradient norm over both networks is clipped to this"
+    )
+
+
 LAB = Lab(
     name="a2c",
     title="A2C",
     update=update,
     functions=("n_step_returns", "loss_pi_fn", "loss_v_fn", "update_rule"),
     optimizers={"optimizer": ("ac", "lr", "rmsprop")},
-    settings={
-        "lr": Setting(7e-4, "learning rate of the RMSprop optimiser over both networks"),
-        "n_steps": Setting(5, "steps of each env per update: the n of the n-step returns"),
-        "ent_coef": Setting(0.0, "weight of the entropy bonus in the policy loss"),
-        "vf_coef": Setting(0.5, "weight of the value loss in the summed loss"),
-        "max_grad_norm": Setting(
-            0.5, "the global gradient norm over both networks is clipped to this"
-        ),
-    },
+    settings=A2CSettings,
     batch="steps",
     num_envs=8,
     compare_with="ppo",

@@ -6,7 +6,9 @@ generated from ``solutions/<name>.py``) plus a :class:`Lab` declaration in
 ``spinup_lite/algos/<name>.py`` saying
 
 - which functions the student completes;
-- its settings beyond the loop's own (:data:`LOOP_SETTINGS`), with their defaults;
+- its settings: a dataclass extending the loop's (:class:`LoopSettings`), a typed
+  field each with its default and help, which train.py's flags, the docs' flag table
+  and the grader all read;
 - which optimisers it needs, and over which network;
 - how the loop calls the student's ``update_rule`` once per epoch (``update``),
   and what it carries from one epoch to the next (``initial_state``);
@@ -22,8 +24,10 @@ registration is the ``LABS`` tuple in ``spinup_lite/algos/__init__.py``.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from dataclasses import dataclass, field
+import numbers
+import typing
+from collections.abc import Callable, Mapping
+from dataclasses import Field, asdict, dataclass, field, fields
 from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
@@ -34,39 +38,115 @@ if TYPE_CHECKING:
 # grader's own process does, to size its checks) needs no torch.
 
 
+def setting(default, help: str, **meta):
+    """A field of a settings dataclass: its default, a line of help for ``train.py --help``,
+    and (``choices=...``) the values it accepts, where they are few."""
+    return field(default=default, metadata={"help": help, **meta})
+
+
 @dataclass(frozen=True)
-class Setting:
-    """One setting of a lab: its default and a line of help for ``train.py --help``."""
+class LoopSettings:
+    """The settings of the loop itself, which every lab has: Spinning Up's defaults, with
+    the lab sheet's lam, and the actor-critic's shape.
 
-    default: float | int | bool
-    help: str
+    A lab's settings are a subclass: its own fields after these, and any of these given
+    its own default (``PPOMBSettings.lam = 0.95``). Making one checks every value against
+    its field's type (:meth:`__post_init__`), so that a setting typed wrongly (``"False"``
+    for a yes/no, ``2.5`` epochs) is an error, not a silent change of meaning.
+    """
 
-
-# The settings of the loop itself, which every lab has (Spinning Up's defaults, with the
-# lab sheet's lam).
-LOOP_SETTINGS = {
-    "epochs": Setting(
+    epochs: int = setting(
         50,
         "number of epochs; each collects steps_per_epoch steps, then updates (A2C: every n_steps)",
-    ),
-    "steps_per_epoch": Setting(4000, "environment steps per epoch, summed over all processes"),
-    "gamma": Setting(0.99, "discount factor γ"),
-    "lam": Setting(0.97, "GAE-λ: 0 gives one-step TD advantages, 1 gives Monte Carlo ones"),
-    "vf_lr": Setting(1e-3, "learning rate of the value function's Adam optimiser"),
-    "train_v_iters": Setting(80, "value-function gradient steps per epoch"),
-    "max_ep_len": Setting(
+    )
+    steps_per_epoch: int = setting(4000, "environment steps per epoch, summed over all processes")
+    gamma: float = setting(0.99, "discount factor γ")
+    lam: float = setting(0.97, "GAE-λ: 0 gives one-step TD advantages, 1 gives Monte Carlo ones")
+    vf_lr: float = setting(1e-3, "learning rate of the value function's Adam optimiser")
+    train_v_iters: int = setting(80, "value-function gradient steps per epoch")
+    max_ep_len: int = setting(
         1000,
         "episodes are cut (and bootstrapped from V) after this many steps, or at the env's own "
         "time limit if that comes first (BipedalWalker-v3's is 1600: give 1600 for whole ones)",
-    ),
+    )
     # Opt-in practice of PPO on continuous control (spinup_lite/normalize.py); all off by
     # default, so that every lab's numbers stay Spinning Up's.
-    "norm_obs": Setting(
+    norm_obs: bool = setting(
         False, "normalise observations by their running mean and std (saved in model.pt)"
-    ),
-    "norm_reward": Setting(False, "scale rewards by the running std of the discounted return"),
-    "anneal_lr": Setting(False, "decay every learning rate linearly to 0 over the run's updates"),
-}
+    )
+    norm_reward: bool = setting(False, "scale rewards by the running std of the discounted return")
+    anneal_lr: bool = setting(
+        False, "decay every learning rate linearly to 0 over the run's updates"
+    )
+    # The actor-critic's (spinup_lite.actor_critic.MLPActorCritic's keywords)
+    hidden_sizes: tuple[int, ...] = setting(
+        (32, 32), "hidden layer widths of actor and critic: --hid 64 64 or --hid [64,64]"
+    )
+    init: str = setting(
+        "default",
+        "the networks' initial weights: PyTorch's own (Spinning Up's), or orthogonal ones "
+        "(OpenAI Baselines')",
+        choices=("default", "orthogonal"),
+    )
+    log_std: float = setting(-0.5, "where a Gaussian policy's log standard deviation starts")
+
+    def __post_init__(self):
+        hints = typing.get_type_hints(type(self))
+        for f in fields(self):
+            value = _checked(type(self), f.name, hints[f.name], getattr(self, f.name))
+            object.__setattr__(self, f.name, value)
+
+
+def described(settings: type[LoopSettings], name: str) -> Mapping:
+    """Setting ``name``'s help (and choices): its field's own, or, where a subclass only
+    gave it another default (``lam: float = 0.95``), the base class's."""
+    for cls in settings.__mro__:
+        own = cls.__dict__.get("__dataclass_fields__", {}).get(name)
+        if own is not None and own.metadata:
+            return own.metadata
+    return {}
+
+
+def _checked(settings, name: str, kind, value):
+    """``value`` as setting ``name``'s type ``kind``, or a TypeError that names the setting."""
+
+    def wrong(expected):
+        return TypeError(f"setting {name} must be {expected}, not {value!r}")
+
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise wrong("True or False")
+        return value
+    if kind is int:
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+            raise wrong("a whole number")
+        return int(value)
+    if kind is float:
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
+            raise wrong("a number")
+        return float(value)
+    if kind is str:
+        choices = described(settings, name).get("choices")
+        if not isinstance(value, str) or (choices and value not in choices):
+            raise wrong(" or ".join(map(repr, choices)) if choices else "a string")
+        return value
+    # tuple[int, ...]: layer widths
+    if (
+        not isinstance(value, list | tuple)
+        or not value
+        or not all(
+            isinstance(n, numbers.Integral) and not isinstance(n, bool) and n >= 1 for n in value
+        )
+    ):
+        raise wrong("a list of positive whole numbers")
+    return tuple(int(n) for n in value)
+
+
+@dataclass(frozen=True)
+class PolicyLrSettings(LoopSettings):
+    """The loop's, and the learning rate of the policy's own Adam optimiser (PPO, VPG, ...)."""
+
+    pi_lr: float = setting(3e-4, "learning rate of the policy's Adam optimiser")
 
 
 def _adam(params, lr):
@@ -106,7 +186,8 @@ class Lab:
     name: str
     title: str
     update: Callable
-    settings: dict[str, Setting]
+    # its settings: LoopSettings, or a subclass with the lab's own fields and defaults
+    settings: type[LoopSettings] = LoopSettings
     functions: tuple[str, ...] = ("loss_pi_fn", "loss_v_fn", "update_rule")
     # optimiser argument name -> (network of ac, learning-rate setting, kind of OPTIMIZERS);
     # the network "ac" is the whole actor-critic, both networks under one optimiser
@@ -124,9 +205,6 @@ class Lab:
     batch: str = "flat"
     critic: bool = True  # False: no V columns in the table
     num_envs: int = 1  # --num_envs when it is not given
-    # The actor-critic's defaults (MLPActorCritic's keywords): hidden_sizes (--hid), init,
-    # log_std
-    network: dict = field(default_factory=dict)
     initial_state: Callable[[dict], dict] = lambda settings: {}
     # env id -> the settings the grader's curve check uses on it, beyond grader.curves.ENVS's;
     # its keys are the envs that grade the lab
@@ -144,24 +222,26 @@ class Lab:
             "gae": buf.get_gae,
         }[self.batch]
 
-    def network_defaults(self) -> dict:
-        """The actor-critic's keywords when none are given: 32 × 32, or the lab's own."""
-        return {"hidden_sizes": (32, 32), **self.network}
+    def setting_fields(self) -> dict[str, Field]:
+        """Every setting of this lab as its dataclass field (type, default, help), the
+        loop's first."""
+        return {f.name: f for f in fields(self.settings)}
 
-    def all_settings(self) -> dict[str, Setting]:
-        """Every setting of this lab, the loop's first."""
-        return {**LOOP_SETTINGS, **self.settings}
+    def defaults(self) -> dict:
+        """Every setting's default for this lab."""
+        return asdict(self.settings())
 
     def resolve(self, overrides: dict) -> dict:
-        """The defaults with ``overrides`` applied; an unknown name is an error naming the known."""
-        known = self.all_settings()
+        """The defaults with ``overrides`` applied, each checked against its field's type;
+        an unknown name is an error naming the known."""
+        known = self.setting_fields()
         unknown = sorted(set(overrides) - set(known))
         if unknown:
             raise TypeError(
                 f"the {self.name} lab has no setting {', '.join(unknown)}; "
                 f"its settings are {', '.join(known)}"
             )
-        return {name: overrides.get(name, s.default) for name, s in known.items()}
+        return asdict(self.settings(**overrides))
 
 
 class UnknownLabError(ValueError):

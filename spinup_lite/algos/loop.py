@@ -27,7 +27,6 @@ def train(
     lab: Lab,
     impl,
     env_id: str,
-    hidden_sizes=None,
     activation: str = "tanh",
     seed: int = 0,
     num_envs: int | None = None,
@@ -45,9 +44,8 @@ def train(
         lab: the lab's declaration (``spinup_lite.algos.LABS[name]``).
         impl: a module with the lab's functions (labs/, solutions/ or a student's file).
         env_id: any Gymnasium id (old ids such as LunarLander-v2 are mapped).
-        hidden_sizes, activation: the MLP of both actor and critic (hidden_sizes None: the
-            lab's, ``lab.network``, else 32 × 32); the lab's other network defaults
-            (``init``, ``log_std``) come with them.
+        activation: between the hidden layers of both actor and critic (their widths,
+            ``hidden_sizes``, are a setting).
         seed: seeds torch, numpy, the env's reset and its action space.
         num_envs, vector: the env copies each process steps together (None: the lab's
             default, ``lab.num_envs``), and how: ``"sync"`` (one after another) or
@@ -60,18 +58,16 @@ def train(
         on_epoch: if given, called as ``on_epoch(epoch, ac, obs_norm)`` after each epoch's
             update, ``obs_norm`` the ``--norm_obs`` statistics or None (the grader saves
             snapshots of the policy with it).
-        settings: the lab's settings (``lab.all_settings()``); the rest keep their defaults.
+        settings: any of the lab's settings (the fields of ``lab.settings``: a
+            :class:`~spinup_lite.algos.lab.LoopSettings`), by name; the rest keep the
+            lab's defaults.
     """
     settings = lab.resolve(settings)
-    network = lab.network_defaults()
-    if hidden_sizes is not None:
-        network["hidden_sizes"] = hidden_sizes
     config = dict(
         algo=lab.name,
         impl=getattr(impl, "__file__", str(impl)),
         env_id=env_id,
         activation=activation,
-        **{**network, "hidden_sizes": list(network["hidden_sizes"])},
         seed=seed,
         num_envs=lab.num_envs if num_envs is None else num_envs,
         vector=vector,
@@ -79,7 +75,7 @@ def train(
         quiet=quiet,
         progress=progress,
         tensorboard=tensorboard,
-        **settings,
+        **{**settings, "hidden_sizes": list(settings["hidden_sizes"])},
     )
     run = start_run(config, rollout_steps=settings.get("n_steps"))
     ctx = UpdateContext.build(lab, run.ac, run.logger, settings)

@@ -5,7 +5,9 @@ batch with up to ``train_pi_iters`` full-batch Adam steps, stopping early once
 the KL passes 1.5 × target_kl, then fits V to the rewards-to-go.
 """
 
-from .lab import Lab, Setting
+from dataclasses import dataclass
+
+from .lab import Lab, PolicyLrSettings, setting
 
 
 def update(impl, data, ctx):
@@ -23,18 +25,20 @@ def update(impl, data, ctx):
     )
 
 
+@dataclass(frozen=True)
+class PPOSettings(PolicyLrSettings):
+    clip_ratio: float = setting(0.2, "ε: the ratio is clipped to [1 − ε, 1 + ε]")
+    train_pi_iters: int = setting(
+        80, "most policy gradient steps per epoch (fewer if KL stops them)"
+    )
+    target_kl: float = setting(0.01, "policy steps stop once the KL exceeds 1.5 × target_kl")
+
+
 LAB = Lab(
     name="ppo",
     title="PPO-Clip",
     update=update,
-    settings={
-        "pi_lr": Setting(3e-4, "learning rate of the policy's Adam optimiser"),
-        "clip_ratio": Setting(0.2, "ε: the ratio is clipped to [1 − ε, 1 + ε]"),
-        "train_pi_iters": Setting(
-            80, "most policy gradient steps per epoch (fewer if KL stops them)"
-        ),
-        "target_kl": Setting(0.01, "policy steps stop once the KL exceeds 1.5 × target_kl"),
-    },
+    settings=PPOSettings,
     columns=("ClipFrac", "StopIter"),
     curves={
         "CartPole-v1": {},

@@ -7,8 +7,9 @@ rewards-to-go. β is carried from one epoch to the next: the loop keeps what
 """
 
 import math
+from dataclasses import dataclass
 
-from .lab import Lab, LabContractError, Setting
+from .lab import Lab, LabContractError, PolicyLrSettings, setting
 
 
 def update(impl, data, ctx):
@@ -37,18 +38,20 @@ def update(impl, data, ctx):
     ctx.state["beta"] = float(beta)
 
 
+@dataclass(frozen=True)
+class PPOKLSettings(PolicyLrSettings):
+    init_beta: float = setting(1.0, "β, the KL penalty's coefficient, at the first epoch")
+    target_kl: float = setting(
+        0.01, "d_targ: β halves below target_kl / 1.5 and doubles above 1.5 × target_kl"
+    )
+    train_pi_iters: int = setting(80, "policy gradient steps per epoch")
+
+
 LAB = Lab(
     name="ppo_kl",
     title="PPO with an adaptive KL penalty",
     update=update,
-    settings={
-        "pi_lr": Setting(3e-4, "learning rate of the policy's Adam optimiser"),
-        "init_beta": Setting(1.0, "β, the KL penalty's coefficient, at the first epoch"),
-        "target_kl": Setting(
-            0.01, "d_targ: β halves below target_kl / 1.5 and doubles above 1.5 × target_kl"
-        ),
-        "train_pi_iters": Setting(80, "policy gradient steps per epoch"),
-    },
+    settings=PPOKLSettings,
     columns=("Beta",),
     initial_state=lambda settings: {"beta": float(settings["init_beta"])},
     compare_with="ppo",

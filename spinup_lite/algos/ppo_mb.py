@@ -15,7 +15,9 @@ torch RNG per update seeds a generator of its own, so the order is the same
 whatever the student's code draws, in training and in the grader.
 """
 
-from .lab import Lab, Setting
+from dataclasses import dataclass
+
+from .lab import Lab, LoopSettings, setting
 
 
 def minibatch_indices(size: int, num_minibatches: int):
@@ -45,31 +47,36 @@ def update(impl, data, ctx):
     )  # fmt: skip
 
 
+@dataclass(frozen=True)
+class PPOMBSettings(LoopSettings):
+    # The loop's, with CleanRL's values
+    steps_per_epoch: int = 2048
+    lam: float = 0.95
+    norm_obs: bool = True
+    norm_reward: bool = True
+    anneal_lr: bool = True
+    hidden_sizes: tuple[int, ...] = (64, 64)
+    init: str = "orthogonal"
+    log_std: float = 0.0
+    # The update's
+    lr: float = setting(3e-4, "learning rate of the Adam optimiser over both networks")
+    update_epochs: int = setting(10, "passes over the rollout per update")
+    num_minibatches: int = setting(32, "minibatches per pass")
+    clip_ratio: float = setting(0.2, "ε: the ratio (and, with clip_vloss, V) is clipped by it")
+    ent_coef: float = setting(0.0, "weight of the entropy bonus in the policy loss")
+    vf_coef: float = setting(0.5, "weight of the value loss in the summed loss")
+    max_grad_norm: float = setting(0.5, "the global gradient norm is clipped to this")
+    clip_vloss: bool = setting(True, "clip the value loss around the old values, as PPO's code")
+
+
 LAB = Lab(
     name="ppo_mb",
     title="PPO with minibatches, as run on continuous control",
     update=update,
     optimizers={"optimizer": ("ac", "lr", "adam_eps")},
-    settings={
-        # The loop's, with CleanRL's values
-        "steps_per_epoch": Setting(2048, "environment steps per update, summed over processes"),
-        "lam": Setting(0.95, "GAE-λ"),
-        "norm_obs": Setting(True, "normalise observations (saved in model.pt)"),
-        "norm_reward": Setting(True, "scale rewards by the std of the discounted return"),
-        "anneal_lr": Setting(True, "decay the learning rate linearly to 0"),
-        # The update's
-        "lr": Setting(3e-4, "learning rate of the Adam optimiser over both networks"),
-        "update_epochs": Setting(10, "passes over the rollout per update"),
-        "num_minibatches": Setting(32, "minibatches per pass"),
-        "clip_ratio": Setting(0.2, "ε: the ratio (and, with clip_vloss, V) is clipped by it"),
-        "ent_coef": Setting(0.0, "weight of the entropy bonus in the policy loss"),
-        "vf_coef": Setting(0.5, "weight of the value loss in the summed loss"),
-        "max_grad_norm": Setting(0.5, "the global gradient norm is clipped to this"),
-        "clip_vloss": Setting(True, "clip the value loss around the old values, as PPO's code"),
-    },
+    settings=PPOMBSettings,
     columns=("ClipFrac",),
     batch="gae",
-    network=dict(hidden_sizes=(64, 64), init="orthogonal", log_std=0.0),
     # Graded on one classic-control env and one MuJoCo env; 30 updates of 2048 steps each,
     # the learning rate annealed over them.
     curves={"Pendulum-v1": dict(epochs=30), "HalfCheetah-v5": {}},

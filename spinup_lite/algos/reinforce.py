@@ -12,7 +12,7 @@ earlier ones went with that epoch's cut path.
 
 import warnings
 
-from .lab import Lab, Setting
+from .lab import Lab, PolicyLrSettings
 
 COLUMNS = ("LossPi", "DeltaLossPi", "KL", "Entropy")
 
@@ -45,7 +45,7 @@ LAB = Lab(
     update=update,
     functions=("discounted_returns", "loss_pi_fn", "update_rule"),
     optimizers={"pi_optimizer": ("pi", "pi_lr", "adam")},
-    settings={"pi_lr": Setting(3e-4, "learning rate of the policy's Adam optimiser")},
+    settings=PolicyLrSettings,
     batch="episodes",
     critic=False,
     compare_with="vpg",

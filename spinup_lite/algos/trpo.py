@@ -8,7 +8,9 @@ rewards-to-go. The policy has no optimiser: the step is computed, not taken
 by Adam. The settings are Spinning Up's TRPO defaults.
 """
 
-from .lab import Lab, Setting
+from dataclasses import dataclass
+
+from .lab import Lab, LoopSettings, setting
 
 
 def update(impl, data, ctx):
@@ -28,6 +30,15 @@ def update(impl, data, ctx):
     )
 
 
+@dataclass(frozen=True)
+class TRPOSettings(LoopSettings):
+    delta: float = setting(0.01, "δ, the trust region: the mean KL[π_k ‖ π_θ] a step may reach")
+    cg_iters: int = setting(10, "conjugate-gradient iterations for x ≈ F⁻¹g")
+    damping: float = setting(0.1, "added to F's diagonal, so that CG solves (F + damping·I) x = g")
+    backtrack_coef: float = setting(0.8, "the line search shrinks the step by this factor each try")
+    backtrack_iters: int = setting(10, "the line search's tries before it keeps θ_k")
+
+
 LAB = Lab(
     name="trpo",
     title="TRPO",
@@ -41,13 +52,7 @@ LAB = Lab(
         "update_rule",
     ),
     optimizers={"vf_optimizer": ("v", "vf_lr", "adam")},
-    settings={
-        "delta": Setting(0.01, "δ, the trust region: the mean KL[π_k ‖ π_θ] a step may reach"),
-        "cg_iters": Setting(10, "conjugate-gradient iterations for x ≈ F⁻¹g"),
-        "damping": Setting(0.1, "added to F's diagonal, so that CG solves (F + damping·I) x = g"),
-        "backtrack_coef": Setting(0.8, "the line search shrinks the step by this factor each try"),
-        "backtrack_iters": Setting(10, "the line search's tries before it keeps θ_k"),
-    },
+    settings=TRPOSettings,
     columns=("BacktrackIters",),
     compare_with="ppo",
     results_note=(

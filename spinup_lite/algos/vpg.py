@@ -5,7 +5,7 @@ Each epoch, ``update_rule`` takes one gradient step on −mean(log π(a_t|s_t) A
 then fits V to the rewards-to-go.
 """
 
-from .lab import Lab, Setting
+from .lab import Lab, PolicyLrSettings
 
 
 def update(impl, data, ctx):
@@ -21,7 +21,7 @@ LAB = Lab(
     name="vpg",
     title="VPG, REINFORCE with a learned baseline",
     update=update,
-    settings={"pi_lr": Setting(3e-4, "learning rate of the policy's Adam optimiser")},
+    settings=PolicyLrSettings,
     curves={
         "CartPole-v1": dict(pi_lr=1e-2),
         "LunarLander-v3": dict(pi_lr=1e-2),
