@@ -1,13 +1,18 @@
 """Grading a class: one submission on one core, the worst hang, and many submissions over MPI.
 
-    python benchmarks/deployment.py                      # everything (about 7 minutes here)
-    python benchmarks/deployment.py --part hang          # one part: one_core, hang, gradebook
+    python benchmarks/deployment.py                      # every part
+    python benchmarks/deployment.py --part hang    # one part: one_core, sealed, hang, gradebook
 
 Prints, beside Gradescope's default limits (1/2 vCPU, 768 MB, 10 minutes):
 
 - **one_core**: ``taskset -c 0 python -m grader --submission solutions`` (both
   labs, every check): wall time and the peak memory summed over the grader's
   process tree (RSS, sampled every 50 ms). At half a CPU the time doubles.
+- **sealed**: the packaged autograder (``python -m grader.package``) run as
+  Gradescope runs it, as root (this part needs root) under ``taskset -c 0``,
+  with the reference's files flat in ``submission/``: sealed, the student's
+  code as an unprivileged user, each worker in a pid namespace where the
+  machine allows one. The default labs together, or each ``--lab`` alone.
 - **hang**: ``taskset -c 0 python -m grader --only numbers`` on a submission
   whose every function loops forever with every catchable signal ignored: the
   worst case of the numbers checks, on one core (goal ≤ 2 minutes).
@@ -21,12 +26,14 @@ from __future__ import annotations
 
 import argparse
 import csv
+import json
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
 import time
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -37,6 +44,7 @@ from grader.grade import DEFAULT_LABS, LABS  # noqa: E402
 from grader.implementations import materialise  # noqa: E402
 from grader.selftest import MUTANTS  # noqa: E402
 from spinup_lite.mpi import find_mpiexec  # noqa: E402
+from tests.helpers import reachable_by_others  # noqa: E402
 from tests.test_sandbox import HANG_EVERYWHERE  # noqa: E402
 
 GRADESCOPE = "Gradescope's defaults: 1/2 vCPU, 768 MB, 10 minutes per submission"
@@ -86,11 +94,15 @@ def env() -> dict:
     return dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
 
 
+def groups(labs) -> list[list[str]]:
+    """The default labs as one submission, or each of ``labs`` on its own."""
+    return [[lab] for lab in labs] if labs else [list(DEFAULT_LABS)]
+
+
 def one_core(tmp: Path, labs=None) -> None:
-    """Full grading of the reference on one core: the default labs as one submission, or
-    each of ``labs`` on its own."""
+    """Full grading of the reference on one core (``groups``)."""
     figures, said = {}, []
-    for group in [[lab] for lab in labs] if labs else [list(DEFAULT_LABS)]:
+    for group in groups(labs):
         cmd = ["taskset", "-c", "0", sys.executable, "-m", "grader", "--submission", "solutions"]
         cmd += [word for lab in group for word in ("--lab", lab)]
         wall, peak, done = measure([*cmd, "--out", str(tmp / "r.json")], env=env())
@@ -103,6 +115,46 @@ def one_core(tmp: Path, labs=None) -> None:
         "full grading of the reference on one core (taskset -c 0), peak memory of the "
         f"process tree; {GRADESCOPE}",
         "; ".join(said),
+        figures,
+    )
+
+
+def sealed(tmp: Path, labs=None) -> None:
+    """The packaged autograder as Gradescope runs it, as root on one core (``groups``)."""
+    if os.geteuid() != 0:
+        sys.exit("--part sealed runs the autograder as root, as Gradescope does")
+    dist = tmp / "dist"
+    package = [sys.executable, "-m", "grader.package", "--out", str(dist)]
+    subprocess.run(package, cwd=ROOT, env=env(), check=True, stdout=subprocess.DEVNULL)
+    figures, said = {}, []
+    for group in groups(labs):
+        root = tmp / "autograder"
+        shutil.rmtree(root, ignore_errors=True)
+        with zipfile.ZipFile(dist / "autograder.zip") as z:
+            z.extractall(root / "source")
+        (root / "source" / "autograder.json").write_text(json.dumps({"labs": group}))
+        (root / "source" / "run_autograder").chmod(0o755)
+        (root / "submission").mkdir()
+        for lab in group:
+            shutil.copy(ROOT / "solutions" / f"{lab}.py", root / "submission")
+        root.chmod(0o755)
+        run = dict(os.environ, AUTOGRADER_ROOT=str(root), AUTOGRADER_PYTHON=sys.executable)
+        run.pop("PYTHONPATH", None)
+        with reachable_by_others(tmp):
+            cmd = ["taskset", "-c", "0", str(root / "source" / "run_autograder")]
+            wall, peak, done = measure(cmd, env=run)
+        report = json.loads((root / "results" / "results.json").read_text())
+        score, most = report["score"], sum(t["max_score"] for t in report["tests"])
+        contained = "pid namespace" in done.stdout and "allows no pid namespace" not in done.stdout
+        name = ", ".join(group)
+        figures[name] = {"wall_s": wall, "peak_mb": peak, "score": score, "max_score": most,
+                         "pid_namespaces": contained}  # fmt: skip
+        said.append(f"{name}: {wall:.0f} s ({score:g}/{most:g}), {peak:.0f} MB")
+    record.save(
+        "deployment_sealed",
+        "the packaged autograder, sealed, as root on one core (taskset -c 0), the reference "
+        f"as submission; peak memory of the process tree; {GRADESCOPE}",
+        "; ".join(said) + f"; workers in pid namespaces: {contained}",
         figures,
     )
 
@@ -164,7 +216,7 @@ def gradebook(tmp: Path) -> None:
     )
 
 
-PARTS = {"one_core": one_core, "hang": hang, "gradebook": gradebook}
+PARTS = {"one_core": one_core, "sealed": sealed, "hang": hang, "gradebook": gradebook}
 
 
 def main(argv=None) -> int:
@@ -174,14 +226,15 @@ def main(argv=None) -> int:
         "--lab",
         choices=list(LABS),
         action="append",
-        help="one_core: grade each of these on its own (default: the default labs together)",
+        help="one_core, sealed: grade each of these on its own (default: the default labs "
+        "together)",
     )
     args = parser.parse_args(argv)
     print(f"cores: {len(os.sched_getaffinity(0))}")
     for part in args.part or list(PARTS):
         with tempfile.TemporaryDirectory() as tmp:
-            if part == "one_core":
-                one_core(Path(tmp), args.lab)
+            if part in ("one_core", "sealed"):
+                PARTS[part](Path(tmp), args.lab)
             else:
                 PARTS[part](Path(tmp))
     return 0

@@ -13,8 +13,13 @@ it seals the grader from the student's code before grading:
 - the hidden expected values (``SECRETS``) become readable by root only, and
   the results folder writable by root only, so student code can neither read
   the answers nor forge or overwrite results.json;
-- once grading is done, every process the user still has is killed, so a
-  "late writer" left behind by student code never gets to run.
+- each worker runs in a pid namespace of its own where the container allows
+  one (``grader.limits.pid_namespaces``): when the worker is stopped, the
+  kernel ends every process it started, however it left the worker's session,
+  and the CPU time of all of them counts towards its limits;
+- once grading is done, every process the user still has is frozen, then
+  killed (``kill_user_processes``), so a "late writer" left behind by student
+  code never gets to run, in a container that allows no namespace too.
 
 Not run as root (on a laptop, say), it grades as ``python -m grader`` does.
 The labs and parts it grades are in ``autograder.json`` beside this tree.
@@ -35,6 +40,7 @@ import time
 import traceback
 from pathlib import Path
 
+from . import limits
 from .grade import DEFAULT_LABS, grade, write_reports
 from .limits import processes
 from .notebook import NOTEBOOKS
@@ -202,6 +208,17 @@ def grade_submission(root: Path, results: Path) -> int:
             give_to(Path(tmp), account)
             check_imports_are_sealed(account.pw_uid)
             SANDBOX.user, SANDBOX.home = account.pw_name, str(home)
+            print(
+                "Student code runs as "
+                + account.pw_name
+                + (
+                    ", each worker in a pid namespace of its own."
+                    if limits.pid_namespaces()
+                    else "; this machine allows no pid namespace, so the user's processes are "
+                    "frozen and killed when grading ends."
+                ),
+                flush=True,
+            )
         else:
             results.mkdir(parents=True, exist_ok=True)
         try:

@@ -21,11 +21,15 @@ autograder killed.
 
 from __future__ import annotations
 
+import contextlib
 import ctypes
+import functools
 import math
 import os
 import resource
+import shutil
 import signal
+import subprocess
 import time
 from pathlib import Path
 
@@ -153,8 +157,9 @@ def processes():
         yield int(entry.name), uid, stat[stat.rfind(")") + 2 :].split()
 
 
-def session_cpu_seconds(sid: int) -> float | None:
+def session_cpu_seconds(sid: int, namespace: str | None = None) -> float | None:
     """The CPU seconds (user and system) used so far by every process of session ``sid``,
+    and of pid namespace ``namespace`` if given (which holds those that left the session),
     including the children they have reaped; None where /proc cannot say (not Linux).
 
     A training run's limit is counted in this, not in wall-clock time, so that a machine
@@ -162,9 +167,14 @@ def session_cpu_seconds(sid: int) -> float | None:
     """
     if not Path("/proc/self/stat").exists():
         return None
-    # session is field 6 of proc(5); utime, stime, cutime, cstime are 14-17.
+
+    def counted(pid: int, fields: list[str]) -> bool:
+        # session is field 6 of proc(5)
+        return int(fields[3]) == sid or (namespace is not None and _namespace(pid) == namespace)
+
+    # utime, stime, cutime, cstime are fields 14-17
     ticks = sum(
-        sum(int(f) for f in fields[11:15]) for _, _, fields in processes() if int(fields[3]) == sid
+        sum(int(f) for f in fields[11:15]) for pid, _, fields in processes() if counted(pid, fields)
     )
     return ticks / _TICKS
 
@@ -178,8 +188,9 @@ LOOK_S = 0.25  # how often the clock reads /proc
 
 
 class CpuClock:
-    """The CPU time a process's session (its ``pid``, a session leader) has used since the
-    last :meth:`restart`, and whether it must be stopped.
+    """The CPU time a process's session (its ``pid``, a session leader) and its pid
+    namespace (``namespace``, where it has one) have used since the last :meth:`restart`,
+    and whether it must be stopped.
 
     :meth:`check` says "cpu" once more than ``limit`` CPU seconds were used, "stalled"
     once ``stall_s`` seconds of wall time passed with less than STALL_CPU_S of progress,
@@ -187,8 +198,8 @@ class CpuClock:
     limit is wall-clock time.
     """
 
-    def __init__(self, pid: int, stall_s: float):
-        self.pid, self.stall_s = pid, stall_s
+    def __init__(self, pid: int, stall_s: float, namespace: str | None = None):
+        self.pid, self.stall_s, self.namespace = pid, stall_s, namespace
         self.total = 0.0  # the session's CPU seconds at the last look
         self.restart()
 
@@ -200,7 +211,7 @@ class CpuClock:
         self.next_look = now + LOOK_S
 
     def look(self) -> None:
-        cpu = session_cpu_seconds(self.pid)
+        cpu = session_cpu_seconds(self.pid, self.namespace)
         self.measured = cpu is not None
         self.total = max(self.total, cpu or 0.0)
 
@@ -226,3 +237,89 @@ class CpuClock:
         if now - self.start_wall > WALL_FACTOR * limit:
             return "wall"
         return None
+
+
+# -- containment: a pid namespace per worker ---------------------------------------------------
+#
+# Where the grader is root and the kernel and container allow it, each worker runs in a pid
+# namespace of its own. Its first process is a shell (an init that forks the worker and
+# waits); when that init ends, the kernel kills every process of the namespace, however it
+# was started (setsid, a double fork, a watcher that forks as fast as it is killed). So a
+# worker leaves nothing behind, and its CPU time counts every process it started. Where
+# namespaces are not allowed (a container without CAP_SYS_ADMIN), the student's processes
+# are frozen and killed once grading ends (grader.autograder.kill_user_processes).
+
+
+@functools.cache
+def pid_namespaces() -> bool:
+    """Whether workers can be started each in a pid namespace of its own (as root, with
+    util-linux's unshare and setpriv, where the kernel and the container allow it)."""
+    if os.geteuid() != 0 or not (shutil.which("unshare") and shutil.which("setpriv")):
+        return False
+    try:
+        ran = subprocess.run(
+            ["unshare", "--pid", "--fork", "--kill-child", "--", "true"],
+            capture_output=True,
+            timeout=30,
+        )
+    except (OSError, subprocess.TimeoutExpired):
+        return False
+    return ran.returncode == 0
+
+
+def contained(command: list[str], uid: int, gid: int) -> list[str]:
+    """``command`` run as ``uid``:``gid`` (no other groups) in a pid namespace of its own,
+    the namespace's init a shell that forks it and exits with its status (128 + N for a
+    signal N). The shell, not the worker, is the init, so the worker keeps the usual
+    signal rules (an init ignores the signals it has no handler for)."""
+    return [
+        "unshare", "--pid", "--fork", "--kill-child=SIGKILL", "--",
+        "setpriv", f"--reuid={uid}", f"--regid={gid}", "--clear-groups",
+        "--pdeathsig=SIGKILL", "--",
+        "/bin/sh", "-c", '"$@"; exit $?', "sh", *command,
+    ]  # fmt: skip
+
+
+def namespace_of(pid: int, timeout_s: float = 5.0) -> str | None:
+    """The pid namespace that ``pid`` (an ``unshare`` just started) makes for its children,
+    once it has made it; None if it ended first."""
+    ours = os.readlink("/proc/self/ns/pid")
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        try:
+            ns = os.readlink(f"/proc/{pid}/ns/pid_for_children")
+        except OSError:
+            return None
+        if ns != ours:
+            return ns
+        time.sleep(0.001)
+    return None
+
+
+def _namespace(pid: int) -> str | None:
+    try:
+        return os.readlink(f"/proc/{pid}/ns/pid")
+    except OSError:  # it ended, or it is not ours to look at
+        return None
+
+
+def namespace_members(ns: str) -> list[int]:
+    """The processes of pid namespace ``ns`` still running (not zombies)."""
+    return [pid for pid, _, fields in processes() if fields[0] != "Z" and _namespace(pid) == ns]
+
+
+def empty_namespace(ns: str, timeout_s: float = 10.0) -> None:
+    """Kill whatever is left in ``ns`` and wait until nothing is; RuntimeError if something
+    survives ``timeout_s``. A SIGKILL to a namespace's init already kills the rest: this
+    checks it, and catches a process that the kernel has not reaped yet."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        alive = namespace_members(ns)
+        if not alive:
+            return
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"processes {alive} of a worker's namespace survived its end")
+        for pid in alive:
+            with contextlib.suppress(ProcessLookupError):
+                os.kill(pid, signal.SIGKILL)
+        time.sleep(0.01)

@@ -93,15 +93,19 @@ def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
     # make its workers think they are ranks of its job.
     for name in [n for n in env if n.startswith(MPI_ENV_PREFIXES)]:
         del env[name]
-    user = {}
+    command, user, contained = [sys.executable, "-m", module, *map(str, args)], {}, False
     if SANDBOX.user:
         account = pwd.getpwnam(SANDBOX.user)
-        user = dict(user=account.pw_uid, group=account.pw_gid, extra_groups=[])
         home = SANDBOX.home or account.pw_dir
         env.update(HOME=home, USER=SANDBOX.user, LOGNAME=SANDBOX.user, MPLCONFIGDIR=home)
+        contained = limits.pid_namespaces()
+        if contained:  # root starts the namespace, which then runs as the student
+            command = limits.contained(command, account.pw_uid, account.pw_gid)
+        else:
+            user = dict(user=account.pw_uid, group=account.pw_gid, extra_groups=[])
     with open(log_file, "wb") as log:
-        return subprocess.Popen(
-            [sys.executable, "-m", module, *map(str, args)],
+        proc = subprocess.Popen(
+            command,
             cwd=str(ROOT),
             env=env,
             stdin=subprocess.DEVNULL,
@@ -111,6 +115,10 @@ def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
             preexec_fn=limits.child_setup(os.getpid(), memory_mb),  # noqa: PLW1509 - main thread
             **user,
         )
+    # The worker's pid namespace (None: it has none), so that its CPU time and its end count
+    # every process in it, and not only those that stayed in its session.
+    proc.namespace = limits.namespace_of(proc.pid) if contained else None
+    return proc
 
 
 # Files and student code. Where workers run as another user (the sealed autograder runs the
@@ -173,13 +181,16 @@ def read_worker_file(path, limit: int | None = None) -> bytes:
 
 
 def stop(proc: subprocess.Popen) -> None:
-    """Kill ``proc`` and everything it started, if it is still running; then reap it."""
+    """Kill ``proc`` and everything it started, if it is still running; then reap it. In a
+    pid namespace, check that nothing of it is left, wherever it went (a session of its own)."""
     if proc.poll() is None:
         try:
             os.killpg(proc.pid, signal.SIGKILL)
         except ProcessLookupError:  # it ended between poll and kill
             pass
     proc.wait()
+    if getattr(proc, "namespace", None):
+        limits.empty_namespace(proc.namespace)
 
 
 def log_tail(log_file, n: int = 300) -> str:
@@ -276,7 +287,8 @@ class _LabRun:
         self.current: str | None = None  # the task the worker is on
         self.stack: list[str] = []  # the lab functions it is inside, innermost last
         self.deadline = time.monotonic() + STARTUP_S  # until it is ready: not the student's
-        self.clock = limits.CpuClock(self.proc.pid, STALL_S)  # the student's time, from then
+        # the student's time, from then
+        self.clock = limits.CpuClock(self.proc.pid, STALL_S, self.proc.namespace)
         self.stopped: str | None = None  # why the clock stopped it: "cpu", "stalled", "wall"
 
     def stop(self) -> None:
@@ -406,6 +418,8 @@ class _LabRun:
         tail = log_tail(self.log_file)
         detail = f"; its last output: {tail}" if tail else ""
         code = self.proc.returncode
+        if code is not None and self.proc.namespace and code > 128:  # its init's 128 + N
+            code = 128 - code
         if code is not None and code < 0:
             return f"your code crashed the process (signal {-code}){detail}"
         return f"your code ended the process (exit code {code}, e.g. os._exit){detail}"

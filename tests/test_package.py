@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pytest
 
+from grader import limits
 from grader.autograder import SECRETS, STUDENT
 from grader.checks import what_checks_read
 from grader.labs import CHECKS
@@ -21,6 +22,7 @@ from grader.notebook import NOTEBOOKS
 from spinup_lite.algos import LABS
 from tools.solution_markers import split_regions
 
+from . import gradescope
 from .helpers import ROOT, WATCHERS, as_the_student, reachable_by_others, run_script
 
 
@@ -239,29 +241,55 @@ def sealed_autograder(archives, tmp_path):
     """An unpacked autograder at tmp_path/autograder, runnable by its unprivileged user."""
     if os.geteuid() != 0:
         pytest.skip("sealing needs root (Gradescope runs the autograder as root)")
-    root = tmp_path / "autograder"
-    source = root / "source"
-    archives["autograder"].extractall(source)
-    (source / "autograder.json").write_text(json.dumps({"labs": ["vpg"], "only": "numbers"}))
-    (source / "run_autograder").chmod(0o755)
+    root = gradescope.unpack(
+        archives["autograder"], tmp_path / "autograder", {"labs": ["vpg"], "only": "numbers"}
+    )
     # The student's user must reach this interpreter and the tests' folders: traverse only.
-    root.chmod(0o755)
     with reachable_by_others(tmp_path):
         yield root
 
 
-def run_autograder(root: Path) -> dict:
-    env = dict(os.environ, AUTOGRADER_ROOT=str(root), AUTOGRADER_PYTHON=sys.executable)
-    env.pop("PYTHONPATH", None)
-    result = subprocess.run(
-        [str(root / "source" / "run_autograder")],
-        env=env,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+def run_autograder(root: Path, said: list | None = None) -> dict:
+    """run_autograder in an emulation of Gradescope's container (tests/gradescope.py); what
+    it printed goes to ``said``, if given."""
+    with gradescope.memory_cgroup() as into_cgroup:
+        result = subprocess.run(
+            gradescope.command(root),
+            env=gradescope.environment(root),
+            capture_output=True,
+            text=True,
+            timeout=300,
+            preexec_fn=into_cgroup,  # noqa: PLW1509 - the test's main thread
+        )
     assert result.returncode == 0, result.stdout + result.stderr
+    if said is not None:
+        said.append(result.stdout)
     return json.loads((root / "results" / "results.json").read_text())
+
+
+def test_the_emulated_container_has_gradescopes_limits():
+    """What the grader sizes itself from, inside tests/gradescope.py's container: one CPU,
+    at most 768 MB, and no process but its own."""
+    if os.geteuid() != 0:
+        pytest.skip("the container's namespaces and cgroup need root")
+    probe = (
+        "import os; from grader import limits; "
+        "print(limits.available_cpus(), limits.memory_limit_mb(), "
+        "len([p for p in os.listdir('/proc') if p.isdigit()]))"
+    )
+    with gradescope.memory_cgroup() as into_cgroup:
+        ran = subprocess.run(
+            gradescope.contained([sys.executable, "-c", probe]),
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            check=True,
+            preexec_fn=into_cgroup,  # noqa: PLW1509 - the test's main thread
+        )
+    cpus, memory_mb, processes = ran.stdout.split()
+    assert float(cpus) == 1
+    assert into_cgroup is None or float(memory_mb) <= gradescope.MEMORY_MB
+    assert int(processes) <= 2  # the probe, and unshare's child (their pid 1)
 
 
 @as_the_student
@@ -270,8 +298,11 @@ def test_the_sealed_autograder_grades_the_reference_fully(sealed_autograder):
     (sealed_autograder / "submission" / "vpg.py").write_text(
         (ROOT / "solutions" / "vpg.py").read_text()
     )
-    report = run_autograder(sealed_autograder)
+    said = []
+    report = run_autograder(sealed_autograder, said)
     assert report["score"] == 70 and all(t["status"] == "passed" for t in report["tests"])
+    if limits.pid_namespaces():  # where the machine allows them, every worker is in one
+        assert "each worker in a pid namespace of its own" in said[0], said[0]
     for secret in SECRETS:  # still sealed after grading
         mode = (sealed_autograder / "source" / secret).stat().st_mode
         assert not mode & (stat.S_IRGRP | stat.S_IROTH), secret

@@ -283,6 +283,54 @@ def test_the_workers_cannot_write_where_the_grader_writes(tmp_path, monkeypatch)
         assert f"refused {folder}" in ran.stdout and f"planted {out}" in ran.stdout, ran
 
 
+# Student code that leaves the worker's session and process group: a grandchild in a session
+# of its own spins, while the function that started it waits (so the worker itself uses no
+# CPU time). Killing the worker's group does not reach the spinner.
+ESCAPE_AND_WAIT = """
+import os as _os, time as _time
+
+def _escape_and_wait(*args, **kwargs):
+    if _os.fork() == 0:
+        _os.setsid()
+        if _os.fork() == 0:
+            while True:
+                pass
+        _os._exit(0)
+    while True:
+        _time.sleep(1)
+
+loss_pi_fn = _escape_and_wait
+"""
+
+needs_namespaces = pytest.mark.skipif(
+    os.geteuid() != 0 or not limits.pid_namespaces(),
+    reason="needs root and a machine that allows pid namespaces; without them, the student's "
+    "processes are frozen and killed when grading ends (the test below)",
+)
+
+
+@needs_namespaces
+@as_the_student
+def test_a_process_that_leaves_the_workers_session_is_counted_and_ends_with_it(
+    tmp_path, monkeypatch
+):
+    from grader.autograder import STUDENT, ensure_user, user_processes
+    from grader.sandbox import SANDBOX
+
+    account = ensure_user(STUDENT)
+    monkeypatch.setattr(SANDBOX, "user", STUDENT)
+    folder = submission(tmp_path, ESCAPE_AND_WAIT, labs=["vpg"])
+    tasks = [t for t in TASKS["vpg"].values() if t["kind"] == "loss_pi"][:1]
+    with reachable_by_others(folder, ROOT):
+        (got,) = run_many([("vpg", str(folder / "vpg.py"), tasks)], timeout_s=3)
+    (error,) = [r["error"] for r in got.values()]
+    # The spinner's CPU time is the worker's: the function used up its CPU limit, where
+    # counting the worker's session alone would have seen it wait.
+    assert error.startswith("loss_pi_fn took longer than 3 s of CPU time"), error
+    # ... and it ended with the worker, not when grading ends.
+    assert not user_processes(account.pw_uid)
+
+
 @needs_root
 @as_the_student
 def test_freeze_then_kill_leaves_no_process_of_the_student(tmp_path):
