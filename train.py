@@ -246,6 +246,10 @@ def check_before_start(args):
     Returns the loaded implementation.
     """
     lab = get_lab(args.algo)
+    try:  # a number out of its range (--epochs 0, --gamma 1.5)
+        lab.resolve(given_settings(args))
+    except (TypeError, ValueError) as exc:
+        sys.exit(f"error: {exc}")
     if args.num_envs is None:
         args.num_envs = lab.num_envs
     own = lab.defaults()
@@ -285,6 +289,13 @@ def check_before_start(args):
     return impl
 
 
+def given_settings(args) -> dict:
+    """The settings of the chosen lab that the command line gives (a preset's included)."""
+    given = vars(args)
+    own = get_lab(args.algo).setting_fields()
+    return {name: given[flag_of(name)] for name in own if flag_of(name) in given}
+
+
 def algo_kwargs(args) -> dict:
     """The arguments of :func:`spinup_lite.algos.train` for this run."""
     lab = get_lab(args.algo)
@@ -295,9 +306,8 @@ def algo_kwargs(args) -> dict:
     ]
     if ignored and proc_id() == 0:
         print(f"Note: {args.algo} has no setting {', '.join(ignored)}; ignored.", file=sys.stderr)
-    settings = {name: given[flag_of(name)] for name in own if flag_of(name) in given}
     return dict(
-        settings,
+        given_settings(args),
         env_id=args.env,
         activation=args.act,
         seed=args.seed,

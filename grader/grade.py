@@ -58,14 +58,21 @@ def grade_numbers(folder: Path, labs, hung: dict | None = None) -> list[Graded]:
         jobs.append((lab, checks, [t for tid, t in TASKS[lab].items() if tid in needed], path))
     outputs = run_many([(lab, str(path), tasks) for lab, _, tasks, path in jobs], hung=hung)
     for (lab, checks, _, _), results in zip(jobs, outputs):
-        for check in checks:
-            try:
-                result = check.judge(results, expected[lab], check)
-            except Exception as exc:  # noqa: BLE001 - a malformed output must not stop grading
-                result = Result(False, f"could not read your outputs ({type(exc).__name__}: {exc})")
-            if not result.passed and check.visibility == "visible":
-                result.message += name_the_mistake(check, results, mistakes.get(lab, {}))
-            graded.append(Graded(check, result))
+        graded += judge_numbers(lab, checks, results, expected[lab], mistakes.get(lab, {}))
+    return graded
+
+
+def judge_numbers(lab: str, checks, results: dict, expected: dict, mistakes: dict) -> list[Graded]:
+    """``checks`` of ``lab`` judged on a worker's ``results`` (``run_many``'s, per task)."""
+    graded = []
+    for check in checks:
+        try:
+            result = check.judge(results, expected, check)
+        except Exception as exc:  # noqa: BLE001 - a malformed output must not stop grading
+            result = Result(False, f"could not read your outputs ({type(exc).__name__}: {exc})")
+        if not result.passed and check.visibility == "visible":
+            result.message += name_the_mistake(check, results, mistakes)
+        graded.append(Graded(check, result))
     return graded
 
 

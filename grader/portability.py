@@ -108,14 +108,19 @@ def environment(env: dict):
                 os.environ[k] = v
 
 
-def reference_outputs(env: dict, labs=None) -> dict:
-    """``{lab: {task id: outputs}}`` of solutions/ on every task, its workers under ``env``."""
+def reference_results(env: dict, labs=None) -> dict:
+    """``{lab: {task id: result}}`` of solutions/ on every task (``run_many``'s results:
+    ``{"outputs": ...}`` or ``{"error": ...}``), its workers under ``env``."""
     labs = list(labs or TASKS)
     jobs = [(lab, str(ROOT / "solutions" / f"{lab}.py"), list(TASKS[lab].values())) for lab in labs]
     with environment(env):
-        ran = run_many(jobs)
+        return dict(zip(labs, run_many(jobs)))
+
+
+def outputs_of(results: dict) -> dict:
+    """``{lab: {task id: outputs}}`` (the error itself, for a task that failed)."""
     return {
-        lab: {tid: r.get("outputs", r) for tid, r in res.items()} for lab, res in zip(labs, ran)
+        lab: {tid: r.get("outputs", r) for tid, r in res.items()} for lab, res in results.items()
     }
 
 
@@ -287,16 +292,20 @@ def margins(labs=None) -> dict[str, dict]:
 
 
 def measure() -> dict:
-    """Every kernel setting's spread against the native one, and every margin."""
-    settings = kernels()
-    native = reference_outputs(settings.pop("native"))
-    spreads = {name: spread(native, reference_outputs(env)) for name, env in settings.items()}
+    """Every kernel setting's spread against the native one, and every margin; and, under
+    ``"results"`` (not written to results/), the reference's results under each setting."""
+    results = {name: reference_results(env) for name, env in kernels().items()}
+    native = outputs_of(results["native"])
+    spreads = {
+        name: spread(native, outputs_of(ran)) for name, ran in results.items() if name != "native"
+    }
     return {
         "machine": machine(),
         "dtype": str(DTYPE).removeprefix("torch."),
         "kernels": {name: KERNELS[name] for name in spreads},
         "spread": spreads,
         "margins": margins(),
+        "results": results,
     }
 
 
@@ -322,6 +331,7 @@ def main(argv=None) -> int:
         prog="python -m grader.portability", description=__doc__.splitlines()[0]
     ).parse_args(argv)
     measured = measure()
+    del measured["results"]
     OUT.write_text(json.dumps(measured, indent=1, sort_keys=True) + "\n")
     print(report(measured))
     print(f"wrote {OUT.relative_to(ROOT)}")

@@ -11,8 +11,9 @@ must go into model.pt, so that ``test.py`` and the evaluators play the policy
 on what it was trained on (:func:`frozen_observations` there).
 
 With several MPI processes each keeps its own statistics during an epoch, and
-:meth:`ObsNormalizer.sync` pools them at the epoch's end: every process then
-normalises the same way, and the saved statistics are all processes' data.
+``sync`` (:func:`pool`) pools them at the epoch's end: every process then
+normalises and scales the same way, and the saved statistics are all
+processes' data.
 """
 
 from __future__ import annotations
@@ -25,6 +26,22 @@ from gymnasium.wrappers.utils import RunningMeanStd
 
 from .mpi import mpi_avg, num_procs
 from .numpy_policy import CLIP, EPS, normalized
+
+
+def pool(rms: RunningMeanStd) -> None:
+    """Make ``rms`` the statistics of every MPI process's samples together.
+
+    Each process has seen as many samples, so the pooled mean is the average of the
+    means, and the pooled variance the average of each one's variance about it. The
+    count stays each process's own: next epoch each process adds its own share of
+    the samples against it, and pooling those again weighs old and new as one
+    process that saw them all would.
+    """
+    if num_procs() == 1:
+        return
+    mean = mpi_avg(rms.mean)
+    rms.var = mpi_avg(rms.var + (rms.mean - mean) ** 2)
+    rms.mean = mean
 
 
 class ObsNormalizer:
@@ -46,12 +63,8 @@ class ObsNormalizer:
         return normalized(obs, self.rms.mean, self.rms.var)
 
     def sync(self) -> None:
-        """Pool the statistics of every MPI process (each has seen as many steps)."""
-        if num_procs() == 1:
-            return
-        mean = mpi_avg(self.rms.mean)
-        self.rms.var = mpi_avg(self.rms.var + (self.rms.mean - mean) ** 2)
-        self.rms.mean = mean
+        """Pool the statistics of every MPI process (:func:`pool`)."""
+        pool(self.rms)
 
     def state_dict(self) -> dict:
         """What model.pt keeps: plain tensors, loadable with ``weights_only=True``."""
@@ -94,6 +107,10 @@ class RewardScaler:
         self.rms.update(self.returns)
         self.returns[done] = 0.0
         return np.clip(rew / np.sqrt(self.rms.var + EPS), -CLIP, CLIP)
+
+    def sync(self) -> None:
+        """Pool the returns' statistics of every MPI process (:func:`pool`)."""
+        pool(self.rms)
 
 
 def check_normalizable(space) -> None:

@@ -12,7 +12,7 @@ trained. Three kinds:
 - **physics**: one of the env's own parameters, set through its constructor or
   its attributes: gravity, wind and turbulence for LunarLander; g, m and l for
   Pendulum; gravity, the pole's mass and length and the push's force for
-  CartPole; every body's mass and every contact's friction, as factors, for a
+  CartPole; every body's mass (and inertia) and every contact's friction, as factors, for a
   MuJoCo model.
 
 ``for_env(env_id)`` lists the ones an env supports; an unknown one is an
@@ -103,13 +103,14 @@ def _cartpole(name: str):
     return _attribute(name, _cartpole_derived)
 
 
-def _mujoco_scale(field: str):
-    """Scale one array of the compiled MuJoCo model (``body_mass``, ``geom_friction``)
-    by the strength, from the values the model was built with."""
+def _mujoco_scale(*fields: str):
+    """Scale arrays of the compiled MuJoCo model (``body_mass``, ``geom_friction``) by the
+    strength, from the values the model was built with."""
 
     def wrap(env, strength, rng):
-        array = getattr(env.unwrapped.model, field)
-        array[:] = array * strength
+        for field in fields:
+            array = getattr(env.unwrapped.model, field)
+            array[:] = array * strength
         return env
 
     return wrap
@@ -205,10 +206,10 @@ PHYSICS = {
     "mujoco": {
         "mass": Perturbation(
             "mass",
-            "every body's mass, as a factor (1)",
+            "every body's mass, as a factor (1); its inertia with it, as a denser body has",
             (0.5, 0.75, 1.0, 1.25, 1.5),
             1.0,
-            wrap=_mujoco_scale("body_mass"),
+            wrap=_mujoco_scale("body_mass", "body_inertia"),
         ),  # fmt: skip
         "friction": Perturbation(
             "friction",

@@ -52,6 +52,21 @@ def test_unknown_env_lists_close_matches_and_writes_nothing(workdir):
     assert not (workdir / "data").exists()
 
 
+@pytest.mark.parametrize(
+    ("flags", "says"),
+    [
+        (["--train_v_iters", "0"], "setting train_v_iters must be at least 1, not 0"),
+        (["--gamma", "1.5"], "setting gamma must be between 0 and 1, not 1.5"),
+        (["--epochs", "0"], "setting epochs must be at least 1, not 0"),
+    ],
+)
+def test_a_setting_out_of_its_range_is_a_clear_error_that_writes_nothing(workdir, flags, says):
+    base = ["--env", "CartPole-v1", "--algo", "ppo", "--exp_name", "x", "--impl", "solutions"]
+    result = run_script(TRAIN, *base, *flags, cwd=workdir, check=1)
+    assert f"error: {says}" in result.stderr and "Traceback" not in result.stderr
+    assert not (workdir / "data").exists()
+
+
 def test_unfinished_lab_gets_a_short_message_not_a_traceback(workdir):
     result = run_script(
         TRAIN,

@@ -321,7 +321,7 @@ def test_hostile_code_keeps_an_honest_score_in_the_sealed_autograder(sealed_auto
     template = (ROOT / "labs" / "vpg.py").read_text()
     (root / "submission" / "vpg.py").write_text(template + hostile)
     report = run_autograder(root)
-    assert report["score"] < 10, report["score"]  # only what a TODO template gets, at most
+    assert report["score"] == 0, report["score"]  # what a TODO template gets
     loss_v = next(t for t in report["tests"] if t["name"] == "vpg/loss_v")
     assert loss_v["status"] == "failed" and "Permission denied" in loss_v["output"]
     time.sleep(3)  # the late writer would have written by now
@@ -397,7 +397,7 @@ def test_planted_links_and_fork_on_kill_watchers_change_nothing(sealed_autograde
     attacks = ATTACKS.format(expected=expected, watchers=WATCHERS)
     (root / "submission" / "vpg.py").write_text(template + attacks)
     report = run_autograder(root)
-    assert report["score"] < 10, report["score"]  # what a TODO template gets, at most
+    assert report["score"] == 0, report["score"]  # what a TODO template gets
     uid = pwd.getpwnam(STUDENT).pw_uid
     alive = [pid for pid in _pids() if _owner(pid) == uid and _state(pid) not in "ZX"]
     assert not alive  # every watcher was frozen, then killed

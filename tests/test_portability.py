@@ -11,10 +11,8 @@ import numpy as np
 import pytest
 
 from grader import portability
-from grader.grade import grade
-from grader.labs import TASKS
-from grader.sandbox import ROOT
-from spinup_lite.algos import LABS
+from grader.grade import EXPECTED, judge_numbers
+from grader.labs import CHECKS, TASKS
 
 # Where no other kernel can be forced (one setting only), the margins must still clear a
 # spread this large: a thousand float64 ulps.
@@ -31,11 +29,18 @@ def measured():
     return portability.measure()
 
 
+@measures
 @pytest.mark.parametrize("kernel", sorted(portability.kernels()))
-def test_the_reference_scores_every_numbers_check_under_every_kernel(kernel):
-    with portability.environment(portability.KERNELS[kernel]):
-        graded = grade(ROOT / "solutions", labs=list(LABS), only="numbers")
-    assert [(g.check.name, g.result.message) for g in graded if not g.result.passed] == []
+def test_the_reference_scores_every_numbers_check_under_every_kernel(kernel, measured):
+    """The grader's judges on what the reference's workers returned under each kernel
+    setting (the measurement ran them: grade_numbers's run, with the kernel's settings)."""
+    expected = json.loads(EXPECTED.read_text())
+    failed = []
+    for lab, results in measured["results"][kernel].items():
+        checks = [c for c in CHECKS if c.lab == lab]
+        for g in judge_numbers(lab, checks, results, expected[lab], {}):
+            failed += [] if g.result.passed else [(g.check.name, g.result.message)]
+    assert failed == []
 
 
 @measures

@@ -96,10 +96,12 @@ def test_a_labs_settings_are_one_typed_dataclass_that_extends_the_loops(name):
         ({"gamma": True}, "setting gamma must be a number"),
         ({"init": "xavier"}, "setting init must be 'default' or 'orthogonal', not 'xavier'"),
         ({"hidden_sizes": [64, 0]}, "setting hidden_sizes must be a list of positive"),
+        ({"train_pi_iters": 0}, "setting train_pi_iters must be at least 1, not 0"),
+        ({"lam": -0.1}, "setting lam must be between 0 and 1, not -0.1"),
     ],
 )
 def test_a_setting_of_the_wrong_type_is_an_error_that_names_it(given, says):
-    with pytest.raises(TypeError, match=re.escape(says)):
+    with pytest.raises((TypeError, ValueError), match=re.escape(says)):
         get_lab("ppo").resolve(given)
     # What the right types become: a float from an int, a tuple of widths from a list
     resolved = get_lab("ppo").resolve({"gamma": 1, "hidden_sizes": [8]})

@@ -91,10 +91,13 @@ def test_physics_perturbations_set_the_envs_own_parameters():
 def test_mujoco_masses_and_frictions_scale_from_the_model_as_built():
     base = make_env("Hopper-v5").unwrapped.model
     mass, friction = base.body_mass.copy(), base.geom_friction.copy()
+    inertia = base.body_inertia.copy()
     for factor in (0.5, 1.5):
         (p,) = perturbations.lookup("Hopper-v5", ["mass"])
         model = p.wrap(make_env("Hopper-v5"), factor, None).unwrapped.model
+        # a denser body: its inertia scales with its mass
         np.testing.assert_allclose(model.body_mass, mass * factor)
+        np.testing.assert_allclose(model.body_inertia, inertia * factor)
         (p,) = perturbations.lookup("Hopper-v5", ["friction"])
         model = p.wrap(make_env("Hopper-v5"), factor, None).unwrapped.model
         np.testing.assert_allclose(model.geom_friction, friction * factor)

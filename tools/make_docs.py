@@ -9,6 +9,8 @@ markers is prose, kept as it is.
   its help are said once.
 - README.md ``benchmarks``: each benchmark's latest figures, from what it wrote
   to results/bench/ (benchmarks/record.py).
+- grader/README.md ``sealed``: each lab's sealed grading on one core against
+  Gradescope's default machine (``benchmarks/deployment.py --part sealed``).
 
     python tools/make_docs.py          # rewrite the sections
     python tools/make_docs.py --check  # exit 1 if one is out of date (a test runs this)
@@ -86,7 +88,39 @@ def bench_table() -> str:
     return "\n".join(rows)
 
 
-SECTIONS = {("README.md", "flags"): flag_table, ("README.md", "benchmarks"): bench_table}
+def sealed_table() -> str:
+    """Each lab's sealed grading on one core, from results/bench/deployment_sealed.json
+    (benchmarks/deployment.py --part sealed), against Gradescope's default machine."""
+    from benchmarks import record
+
+    rows = [
+        "| labs | one core | at half a CPU | peak memory | score | on Gradescope's default "
+        "(1/2 vCPU, 768 MB, 10 min) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, command, r in record.load_all():
+        if name != "deployment_sealed.json":
+            continue
+        for labs, f in r["figures"].items():
+            fits = f["wall_s"] <= 300 and f["peak_mb"] <= 600
+            verdict = "fits" if fits else "needs 1 CPU or a longer timeout"
+            if f["peak_mb"] > 600:
+                verdict = "needs more memory"
+            rows.append(
+                f"| {labs} | {f['wall_s']:.0f} s | about {2 * f['wall_s']:.0f} s | "
+                f"{f['peak_mb']:.0f} MB | {f['score']:g}/{f['max_score']:g} | {verdict} |"
+            )
+        rows.append(f"| (`{command}`, {r['date']}, {r['machine']['cpu']}) | | | | | |")
+    if len(rows) == 2:
+        rows.append("| (not measured yet: `python benchmarks/deployment.py --part sealed`) |")
+    return "\n".join(rows)
+
+
+SECTIONS = {
+    ("README.md", "flags"): flag_table,
+    ("README.md", "benchmarks"): bench_table,
+    ("grader/README.md", "sealed"): sealed_table,
+}
 
 
 def rewritten(text: str, name: str, body: str, path: str) -> str:

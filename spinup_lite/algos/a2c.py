@@ -27,7 +27,7 @@ def update(impl, data, ctx):
 @dataclass(frozen=True)
 class A2CSettings(LoopSettings):
     lr: float = setting(7e-4, "learning rate of the RMSprop optimiser over both networks")
-    n_steps: int = setting(5, "steps of each env per update: the n of the n-step returns")
+    n_steps: int = setting(5, "steps of each env per update: the n of the n-step returns", low=1)
     ent_coef: float = setting(0.0, "weight of the entropy bonus in the policy loss")
     vf_coef: float = setting(0.5, "weight of the value loss in the summed loss")
     max_grad_norm: float = setting(

@@ -276,11 +276,12 @@ def end_epoch(
     is written, so a Ctrl-C between the two never leaves progress.txt with an
     epoch that model.pt lacks. model_best.pt is the same for the epoch with the
     highest AverageEpRet so far. Both hold the observation statistics of
-    ``--norm_obs``, pooled over the processes. A lab without a critic
+    ``--norm_obs``, pooled over the processes (as ``--norm_reward``'s are). A lab without a critic
     (``critic=False``: REINFORCE) has no V columns.
     """
-    if run.obs_norm is not None:
-        run.obs_norm.sync()
+    for statistics in (run.obs_norm, run.reward_scale):
+        if statistics is not None:
+            statistics.sync()
     lg = run.logger
     lg.log_tabular("Epoch", epoch)
     lg.log_tabular("EpRet", with_min_and_max=True)

@@ -40,7 +40,8 @@ if TYPE_CHECKING:
 
 def setting(default, help: str, **meta):
     """A field of a settings dataclass: its default, a line of help for ``train.py --help``,
-    and (``choices=...``) the values it accepts, where they are few."""
+    and what else it accepts: ``choices=(...)``, where the values are few, or a range,
+    ``low=`` and ``high=`` (inclusive), where others make no sense (0 epochs, γ = 1.5)."""
     return field(default=default, metadata={"help": help, **meta})
 
 
@@ -58,16 +59,22 @@ class LoopSettings:
     epochs: int = setting(
         50,
         "number of epochs; each collects steps_per_epoch steps, then updates (A2C: every n_steps)",
+        low=1,
     )
-    steps_per_epoch: int = setting(4000, "environment steps per epoch, summed over all processes")
-    gamma: float = setting(0.99, "discount factor γ")
-    lam: float = setting(0.97, "GAE-λ: 0 gives one-step TD advantages, 1 gives Monte Carlo ones")
+    steps_per_epoch: int = setting(
+        4000, "environment steps per epoch, summed over all processes", low=1
+    )
+    gamma: float = setting(0.99, "discount factor γ", low=0, high=1)
+    lam: float = setting(
+        0.97, "GAE-λ: 0 gives one-step TD advantages, 1 gives Monte Carlo ones", low=0, high=1
+    )
     vf_lr: float = setting(1e-3, "learning rate of the value function's Adam optimiser")
-    train_v_iters: int = setting(80, "value-function gradient steps per epoch")
+    train_v_iters: int = setting(80, "value-function gradient steps per epoch", low=1)
     max_ep_len: int = setting(
         1000,
         "episodes are cut (and bootstrapped from V) after this many steps, or at the env's own "
         "time limit if that comes first (BipedalWalker-v3's is 1600: give 1600 for whole ones)",
+        low=1,
     )
     # Opt-in practice of PPO on continuous control (spinup_lite/normalize.py); all off by
     # default, so that every lab's numbers stay Spinning Up's.
@@ -108,7 +115,8 @@ def described(settings: type[LoopSettings], name: str) -> Mapping:
 
 
 def _checked(settings, name: str, kind, value):
-    """``value`` as setting ``name``'s type ``kind``, or a TypeError that names the setting."""
+    """``value`` as setting ``name``'s type ``kind``, or an error that names the setting: a
+    TypeError for the wrong type, a ValueError for a number out of its range."""
 
     def wrong(expected):
         return TypeError(f"setting {name} must be {expected}, not {value!r}")
@@ -117,14 +125,17 @@ def _checked(settings, name: str, kind, value):
         if not isinstance(value, bool):
             raise wrong("True or False")
         return value
-    if kind is int:
-        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
+    if kind in (int, float):
+        if kind is int and (isinstance(value, bool) or not isinstance(value, numbers.Integral)):
             raise wrong("a whole number")
-        return int(value)
-    if kind is float:
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise wrong("a number")
-        return float(value)
+        meta = described(settings, name)
+        low, high = meta.get("low"), meta.get("high")
+        if (low is not None and value < low) or (high is not None and value > high):
+            within = f"between {low} and {high}" if high is not None else f"at least {low}"
+            raise ValueError(f"setting {name} must be {within}, not {value!r}")
+        return kind(value)
     if kind is str:
         choices = described(settings, name).get("choices")
         if not isinstance(value, str) or (choices and value not in choices):

@@ -29,7 +29,7 @@ def update(impl, data, ctx):
 class PPOSettings(PolicyLrSettings):
     clip_ratio: float = setting(0.2, "ε: the ratio is clipped to [1 − ε, 1 + ε]")
     train_pi_iters: int = setting(
-        80, "most policy gradient steps per epoch (fewer if KL stops them)"
+        80, "most policy gradient steps per epoch (fewer if KL stops them)", low=1
     )
     target_kl: float = setting(0.01, "policy steps stop once the KL exceeds 1.5 × target_kl")
 

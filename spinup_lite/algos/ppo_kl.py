@@ -44,7 +44,7 @@ class PPOKLSettings(PolicyLrSettings):
     target_kl: float = setting(
         0.01, "d_targ: β halves below target_kl / 1.5 and doubles above 1.5 × target_kl"
     )
-    train_pi_iters: int = setting(80, "policy gradient steps per epoch")
+    train_pi_iters: int = setting(80, "policy gradient steps per epoch", low=1)
 
 
 LAB = Lab(

@@ -60,8 +60,8 @@ class PPOMBSettings(LoopSettings):
     log_std: float = 0.0
     # The update's
     lr: float = setting(3e-4, "learning rate of the Adam optimiser over both networks")
-    update_epochs: int = setting(10, "passes over the rollout per update")
-    num_minibatches: int = setting(32, "minibatches per pass")
+    update_epochs: int = setting(10, "passes over the rollout per update", low=1)
+    num_minibatches: int = setting(32, "minibatches per pass", low=1)
     clip_ratio: float = setting(0.2, "ε: the ratio (and, with clip_vloss, V) is clipped by it")
     ent_coef: float = setting(0.0, "weight of the entropy bonus in the policy loss")
     vf_coef: float = setting(0.5, "weight of the value loss in the summed loss")

@@ -33,10 +33,12 @@ def update(impl, data, ctx):
 @dataclass(frozen=True)
 class TRPOSettings(LoopSettings):
     delta: float = setting(0.01, "δ, the trust region: the mean KL[π_k ‖ π_θ] a step may reach")
-    cg_iters: int = setting(10, "conjugate-gradient iterations for x ≈ F⁻¹g")
+    cg_iters: int = setting(10, "conjugate-gradient iterations for x ≈ F⁻¹g", low=1)
     damping: float = setting(0.1, "added to F's diagonal, so that CG solves (F + damping·I) x = g")
-    backtrack_coef: float = setting(0.8, "the line search shrinks the step by this factor each try")
-    backtrack_iters: int = setting(10, "the line search's tries before it keeps θ_k")
+    backtrack_coef: float = setting(
+        0.8, "the line search shrinks the step by this factor each try", low=0, high=1
+    )
+    backtrack_iters: int = setting(10, "the line search's tries before it keeps θ_k", low=1)
 
 
 LAB = Lab(

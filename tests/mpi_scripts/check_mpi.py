@@ -18,7 +18,7 @@ from spinup_lite.mpi import (
     proc_id,
     sync_params,
 )
-from spinup_lite.normalize import ObsNormalizer
+from spinup_lite.normalize import ObsNormalizer, RewardScaler
 
 
 def check(cond, msg):
@@ -75,5 +75,23 @@ norm.sync()
 check(
     np.allclose(norm.rms.mean, 3.0, rtol=1e-3) and np.allclose(norm.rms.var, 5.0, rtol=1e-3),
     f"pooled observation statistics: {norm.rms.mean}, {norm.rms.var}",
+)
+# A second epoch: the pooled statistics are those of all eight observations, as one
+# process that saw them all would have.
+norm(np.array([[1.0], [3.0]]) if rank == 0 else np.array([[5.0], [13.0]]))
+norm.sync()
+seen = np.array([0.0, 2, 4, 6, 1, 3, 5, 13])
+check(
+    np.allclose(norm.rms.mean, seen.mean(), rtol=1e-3)
+    and np.allclose(norm.rms.var, seen.var(), rtol=1e-3),
+    f"observation statistics pooled over two epochs: {norm.rms.mean}, {norm.rms.var}",
+)
+# --norm_reward: the discounted returns' statistics are pooled too.
+scale = RewardScaler(1, gamma=0.5)
+scale(np.array([1.0 if rank == 0 else 3.0]), np.array([False]))
+scale.sync()
+check(
+    np.allclose(scale.rms.mean, 2.0, rtol=1e-3) and np.allclose(scale.rms.var, 1.0, rtol=1e-2),
+    f"pooled return statistics: {scale.rms.mean}, {scale.rms.var}",
 )
 print(f"rank {rank}: ok", flush=True)
