@@ -42,7 +42,7 @@ from pathlib import Path
 
 from . import limits
 from .grade import DEFAULT_LABS, grade, write_reports
-from .limits import processes
+from .limits import processes, running
 from .notebook import NOTEBOOKS
 from .sandbox import SANDBOX
 
@@ -96,7 +96,7 @@ def give_to(folder: Path, account: pwd.struct_passwd) -> None:
 def user_processes(uid: int) -> set[int]:
     """The pids of every live process that ``uid`` owns (a zombie, dead and waiting for its
     parent to reap it, runs nothing)."""
-    return {pid for pid, owner, fields in processes() if owner == uid and fields[0] not in "ZX"}
+    return {pid for pid, owner, fields in processes() if owner == uid and running(pid, fields[0])}
 
 
 def _signal_all(pids, sig) -> None:

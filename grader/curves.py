@@ -292,7 +292,9 @@ class _Worker:
         self.log = tmp / f"{idx[0]}.log"
         self.proc = spawn("grader.train_worker", [job_file], self.log, concurrent)
         self.k = 0  # the job it is running now
-        self.clock = limits.CpuClock(self.proc.pid, STALL_S, self.proc.namespace)  # per job
+        self.clock = limits.CpuClock(  # restarted for each job
+            self.proc.pid, STALL_S, self.proc.namespace, self.proc.cgroup
+        )
         self.done = False
 
     def poll(self) -> list[tuple[int, dict | None, str | None]]:

@@ -41,6 +41,9 @@ GRADER_MB = 120
 # reference needs about 300 MB; more than 2 GB is never needed.
 MIN_WORKER_MB, MAX_WORKER_MB = 400, 2048
 MEMORY_ENV = "SPINUP_GRADER_WORKER_MB"  # tells a worker its cap, for its error messages
+# The processes and threads the student's user may have at once, sealed: every worker's
+# (torch's thread pools, a notebook kernel's) with room to spare, far below a process table.
+STUDENT_PROCESSES = 2048
 _PR_SET_PDEATHSIG = 1
 
 
@@ -112,8 +115,11 @@ def worker_memory_mb(concurrent: int) -> int:
     return int(min(MAX_WORKER_MB, max(MIN_WORKER_MB, share)))
 
 
-def child_setup(parent_pid: int, memory_mb: int | None):
-    """A ``preexec_fn``: die with ``parent_pid`` and cap the data segment at ``memory_mb``.
+def child_setup(parent_pid: int, memory_mb: int | None, processes: int | None = None, cgroup=None):
+    """A ``preexec_fn``: die with ``parent_pid``, cap the data segment at ``memory_mb`` and,
+    if given, the processes (and threads) of the user at ``processes``, so that a fork
+    bomb fails its own task instead of using up the machine's process table; join
+    ``cgroup`` (a :class:`Cgroup`), if given, which needs root.
 
     It runs in the child after any change of user (``Popen(user=...)``), which
     would clear the parent-death signal if it were set before. The signal is
@@ -129,6 +135,10 @@ def child_setup(parent_pid: int, memory_mb: int | None):
         if memory_mb:
             cap = memory_mb * MB
             resource.setrlimit(resource.RLIMIT_DATA, (cap, cap))
+        if processes:
+            resource.setrlimit(resource.RLIMIT_NPROC, (processes, processes))
+        if cgroup is not None:
+            cgroup.join()
 
     return setup
 
@@ -190,7 +200,8 @@ LOOK_S = 0.25  # how often the clock reads /proc
 class CpuClock:
     """The CPU time a process's session (its ``pid``, a session leader) and its pid
     namespace (``namespace``, where it has one) have used since the last :meth:`restart`,
-    and whether it must be stopped.
+    or, where it has a :class:`Cgroup`, every process that ever ran in that; and whether it
+    must be stopped.
 
     :meth:`check` says "cpu" once more than ``limit`` CPU seconds were used, "stalled"
     once ``stall_s`` seconds of wall time passed with less than STALL_CPU_S of progress,
@@ -198,8 +209,8 @@ class CpuClock:
     limit is wall-clock time.
     """
 
-    def __init__(self, pid: int, stall_s: float, namespace: str | None = None):
-        self.pid, self.stall_s, self.namespace = pid, stall_s, namespace
+    def __init__(self, pid: int, stall_s: float, namespace: str | None = None, cgroup=None):
+        self.pid, self.stall_s, self.namespace, self.cgroup = pid, stall_s, namespace, cgroup
         self.total = 0.0  # the session's CPU seconds at the last look
         self.restart()
 
@@ -211,7 +222,9 @@ class CpuClock:
         self.next_look = now + LOOK_S
 
     def look(self) -> None:
-        cpu = session_cpu_seconds(self.pid, self.namespace)
+        cpu = self.cgroup.cpu_seconds() if self.cgroup is not None else None
+        if cpu is None:
+            cpu = session_cpu_seconds(self.pid, self.namespace)
         self.measured = cpu is not None
         self.total = max(self.total, cpu or 0.0)
 
@@ -253,47 +266,73 @@ class CpuClock:
 @functools.cache
 def pid_namespaces() -> bool:
     """Whether workers can be started each in a pid namespace of its own (as root, with
-    util-linux's unshare and setpriv, where the kernel and the container allow it)."""
+    util-linux's unshare and setpriv, where the kernel and the container allow it): the
+    very command :func:`contained` makes, tried once on ``true``."""
     if os.geteuid() != 0 or not (shutil.which("unshare") and shutil.which("setpriv")):
         return False
     try:
-        ran = subprocess.run(
-            ["unshare", "--pid", "--fork", "--kill-child", "--", "true"],
-            capture_output=True,
-            timeout=30,
-        )
+        ran = subprocess.run(contained(["true"], 65534, 65534), capture_output=True, timeout=30)
     except (OSError, subprocess.TimeoutExpired):
         return False
     return ran.returncode == 0
 
 
 def contained(command: list[str], uid: int, gid: int) -> list[str]:
-    """``command`` run as ``uid``:``gid`` (no other groups) in a pid namespace of its own,
-    the namespace's init a shell that forks it and exits with its status (128 + N for a
-    signal N). The shell, not the worker, is the init, so the worker keeps the usual
-    signal rules (an init ignores the signals it has no handler for)."""
+    """``command`` run as ``uid``:``gid`` (no other groups, no new privileges: a setuid
+    program gains nothing) in a pid namespace of its own.
+
+    The namespace's init is a shell, root's, that forks the command and exits with its
+    status (128 + N for a signal N). Not the worker itself: an init ignores the signals it
+    has no handler for, which would change how student code's own ``kill`` and ``abort``
+    behave. Root's: the student can neither signal nor ptrace it.
+    """
     return [
         "unshare", "--pid", "--fork", "--kill-child=SIGKILL", "--",
-        "setpriv", f"--reuid={uid}", f"--regid={gid}", "--clear-groups",
-        "--pdeathsig=SIGKILL", "--",
-        "/bin/sh", "-c", '"$@"; exit $?', "sh", *command,
+        "/bin/sh", "-c", '"$@"; exit $?', "sh",
+        "setpriv", f"--reuid={uid}", f"--regid={gid}", "--clear-groups", "--no-new-privs",
+        "--pdeathsig=SIGKILL", "--", *command,
     ]  # fmt: skip
 
 
-def namespace_of(pid: int, timeout_s: float = 5.0) -> str | None:
-    """The pid namespace that ``pid`` (an ``unshare`` just started) makes for its children,
-    once it has made it; None if it ended first."""
+class UntrackedWorkerError(RuntimeError):
+    """A worker whose pid namespace could not be found: it is killed, not run untracked."""
+
+
+def namespace_of(pid: int, timeout_s: float = 10.0) -> str | None:
+    """The pid namespace that ``pid`` (an ``unshare`` just started) made for its children:
+    its child's, once it has one. None if ``pid`` ended first (there is nothing to track);
+    UntrackedWorkerError if it is still running after ``timeout_s``."""
     ours = os.readlink("/proc/self/ns/pid")
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        try:
-            ns = os.readlink(f"/proc/{pid}/ns/pid_for_children")
-        except OSError:
+        if not Path(f"/proc/{pid}").exists() or _state(pid) in ("Z", "X"):
             return None
-        if ns != ours:
-            return ns
+        with contextlib.suppress(OSError, ValueError):  # between unshare(2) and its fork
+            for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split():
+                ns = os.readlink(f"/proc/{child}/ns/pid")
+                if ns != ours:
+                    return ns
         time.sleep(0.001)
-    return None
+    raise UntrackedWorkerError(f"the pid namespace of worker {pid} was not found")
+
+
+def _state(pid: int) -> str:
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return "X"
+    return stat[stat.rfind(")") + 2]
+
+
+def running(pid: int, state: str) -> bool:
+    """Whether process ``pid`` in ``state`` (its /proc stat's) still runs anything: not a
+    zombie, or a zombie whose main thread ended while others go on."""
+    if state != "Z":
+        return state != "X"
+    try:
+        return len(os.listdir(f"/proc/{pid}/task")) > 1
+    except OSError:
+        return False
 
 
 def _namespace(pid: int) -> str | None:
@@ -304,22 +343,81 @@ def _namespace(pid: int) -> str | None:
 
 
 def namespace_members(ns: str) -> list[int]:
-    """The processes of pid namespace ``ns`` still running (not zombies)."""
-    return [pid for pid, _, fields in processes() if fields[0] != "Z" and _namespace(pid) == ns]
+    """The processes of pid namespace ``ns`` still running (:func:`running`)."""
+    return [
+        pid for pid, _, fields in processes() if running(pid, fields[0]) and _namespace(pid) == ns
+    ]
 
 
-def empty_namespace(ns: str, timeout_s: float = 10.0) -> None:
-    """Kill whatever is left in ``ns`` and wait until nothing is; RuntimeError if something
-    survives ``timeout_s``. A SIGKILL to a namespace's init already kills the rest: this
+def empty_namespace(ns: str, timeout_s: float = 10.0) -> list[int]:
+    """Kill whatever is left in ``ns`` and wait until nothing is; the processes that
+    survived ``timeout_s`` (none, unless the kernel cannot kill them: a wait on a dead
+    network file system). A SIGKILL to a namespace's init already kills the rest: this
     checks it, and catches a process that the kernel has not reaped yet."""
     deadline = time.monotonic() + timeout_s
     while True:
         alive = namespace_members(ns)
-        if not alive:
-            return
-        if time.monotonic() > deadline:
-            raise RuntimeError(f"processes {alive} of a worker's namespace survived its end")
+        if not alive or time.monotonic() > deadline:
+            return alive
         for pid in alive:
             with contextlib.suppress(ProcessLookupError):
                 os.kill(pid, signal.SIGKILL)
         time.sleep(0.01)
+
+
+class Cgroup:
+    """A cgroup of a worker's own, made by root where the machine lets it (v2, or v1's
+    cpuacct), under the grader's own: its CPU time counts every process that ever ran in
+    it, those that ended included. Counting /proc misses the CPU time of a process whose
+    parent ignores SIGCHLD (it is reaped at once, and its time is added to no one's), and
+    of one in a namespace nested in the worker's; a cgroup misses neither, and a student
+    process cannot leave it (its ``cgroup.procs`` files are root's)."""
+
+    def __init__(self, folder: Path, usage: str):
+        self.folder, self.usage = folder, usage
+
+    @classmethod
+    def make(cls) -> Cgroup | None:
+        """A new, empty one; None where none can be made (not root, a read-only cgroup
+        file system, no CPU accounting)."""
+        if os.geteuid() != 0:
+            return None
+        name = f"spinup_worker_{os.getpid()}_{time.monotonic_ns()}"
+        for d in _cgroup_dirs("cpuacct"):
+            base = Path(d)
+            if (base / "cgroup.controllers").exists():
+                usage = "cpu.stat"  # v2: its usage_usec line
+            elif (base / "cpuacct.usage").exists():
+                usage = "cpuacct.usage"  # v1: nanoseconds
+            else:
+                continue
+            try:
+                (base / name).mkdir()
+            except OSError:
+                continue
+            return cls(base / name, usage)
+        return None
+
+    def join(self) -> None:
+        """Move the calling process into it (a ``preexec_fn`` step: its children follow)."""
+        (self.folder / "cgroup.procs").write_text(str(os.getpid()))
+
+    def cpu_seconds(self) -> float | None:
+        text = _read(str(self.folder / self.usage))
+        if text is None:
+            return None
+        if self.usage == "cpuacct.usage":
+            return int(text) / 1e9
+        usec = [ln.split()[1] for ln in text.splitlines() if ln.startswith("usage_usec")]
+        return int(usec[0]) / 1e6 if usec else None
+
+    def remove(self) -> None:
+        """Remove it, once the kernel has let its last process go."""
+        for _ in range(200):
+            try:
+                self.folder.rmdir()
+                return
+            except FileNotFoundError:
+                return
+            except OSError:  # still busy for a moment after its last process is killed
+                time.sleep(0.01)

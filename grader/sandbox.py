@@ -94,6 +94,7 @@ def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
     for name in [n for n in env if n.startswith(MPI_ENV_PREFIXES)]:
         del env[name]
     command, user, contained = [sys.executable, "-m", module, *map(str, args)], {}, False
+    cgroup = None
     if SANDBOX.user:
         account = pwd.getpwnam(SANDBOX.user)
         home = SANDBOX.home or account.pw_dir
@@ -101,6 +102,7 @@ def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
         contained = limits.pid_namespaces()
         if contained:  # root starts the namespace, which then runs as the student
             command = limits.contained(command, account.pw_uid, account.pw_gid)
+            cgroup = limits.Cgroup.make()
         else:
             user = dict(user=account.pw_uid, group=account.pw_gid, extra_groups=[])
     with open(log_file, "wb") as log:
@@ -112,12 +114,23 @@ def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
             stdout=log,
             stderr=log,
             start_new_session=True,
-            preexec_fn=limits.child_setup(os.getpid(), memory_mb),  # noqa: PLW1509 - main thread
+            preexec_fn=limits.child_setup(  # noqa: PLW1509 - started from the main thread
+                os.getpid(),
+                memory_mb,
+                limits.STUDENT_PROCESSES if SANDBOX.user else None,
+                cgroup,
+            ),
             **user,
         )
     # The worker's pid namespace (None: it has none), so that its CPU time and its end count
     # every process in it, and not only those that stayed in its session.
-    proc.namespace = limits.namespace_of(proc.pid) if contained else None
+    proc.namespace, proc.cgroup = None, cgroup
+    if contained:
+        try:
+            proc.namespace = limits.namespace_of(proc.pid)
+        except limits.UntrackedWorkerError:
+            stop(proc)
+            raise
     return proc
 
 
@@ -190,7 +203,13 @@ def stop(proc: subprocess.Popen) -> None:
             pass
     proc.wait()
     if getattr(proc, "namespace", None):
-        limits.empty_namespace(proc.namespace)
+        # What survives is reported, not raised: it is the machine's fault, not this lab's,
+        # and the autograder's last sweep (kill_user_processes) tries again.
+        left = limits.empty_namespace(proc.namespace)
+        if left:
+            print(f"warning: processes {left} of a stopped worker are still alive", file=sys.stderr)
+    if getattr(proc, "cgroup", None) is not None:
+        proc.cgroup.remove()
 
 
 def log_tail(log_file, n: int = 300) -> str:
@@ -288,7 +307,7 @@ class _LabRun:
         self.stack: list[str] = []  # the lab functions it is inside, innermost last
         self.deadline = time.monotonic() + STARTUP_S  # until it is ready: not the student's
         # the student's time, from then
-        self.clock = limits.CpuClock(self.proc.pid, STALL_S, self.proc.namespace)
+        self.clock = limits.CpuClock(self.proc.pid, STALL_S, self.proc.namespace, self.proc.cgroup)
         self.stopped: str | None = None  # why the clock stopped it: "cpu", "stalled", "wall"
 
     def stop(self) -> None:

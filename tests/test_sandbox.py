@@ -302,6 +302,32 @@ def _escape_and_wait(*args, **kwargs):
 loss_pi_fn = _escape_and_wait
 """
 
+# CPU time in children that are reaped at once (their parent ignores SIGCHLD), so that it
+# is added to no one's: each child spins for a moment and ends, while the function waits.
+HIDDEN_IN_CHILDREN = """
+import os as _os, signal as _signal, time as _time
+
+def _hidden_in_children(*args, **kwargs):
+    _signal.signal(_signal.SIGCHLD, _signal.SIG_IGN)
+    while True:
+        if _os.fork() == 0:
+            end = _time.process_time() + 0.2
+            while _time.process_time() < end:
+                pass
+            _os._exit(0)
+        _time.sleep(0.25)
+
+loss_pi_fn = _hidden_in_children
+"""
+
+
+def _can_make_cgroups() -> bool:
+    cgroup = limits.Cgroup.make()
+    if cgroup is not None:
+        cgroup.remove()
+    return cgroup is not None
+
+
 needs_namespaces = pytest.mark.skipif(
     os.geteuid() != 0 or not limits.pid_namespaces(),
     reason="needs root and a machine that allows pid namespaces; without them, the student's "
@@ -311,24 +337,72 @@ needs_namespaces = pytest.mark.skipif(
 
 @needs_namespaces
 @as_the_student
+@pytest.mark.parametrize(
+    "code",
+    [
+        pytest.param(ESCAPE_AND_WAIT, id="setsid"),
+        pytest.param(
+            HIDDEN_IN_CHILDREN,
+            id="reaped at once",
+            marks=pytest.mark.skipif(
+                os.geteuid() != 0 or not _can_make_cgroups(),
+                reason="only a cgroup of the worker's own counts the CPU time of children "
+                "reaped at once, and root cannot make one here",
+            ),
+        ),
+    ],
+)
 def test_a_process_that_leaves_the_workers_session_is_counted_and_ends_with_it(
-    tmp_path, monkeypatch
+    tmp_path, monkeypatch, code
 ):
     from grader.autograder import STUDENT, ensure_user, user_processes
     from grader.sandbox import SANDBOX
 
     account = ensure_user(STUDENT)
     monkeypatch.setattr(SANDBOX, "user", STUDENT)
-    folder = submission(tmp_path, ESCAPE_AND_WAIT, labs=["vpg"])
+    folder = submission(tmp_path, code, labs=["vpg"])
     tasks = [t for t in TASKS["vpg"].values() if t["kind"] == "loss_pi"][:1]
     with reachable_by_others(folder, ROOT):
         (got,) = run_many([("vpg", str(folder / "vpg.py"), tasks)], timeout_s=3)
     (error,) = [r["error"] for r in got.values()]
-    # The spinner's CPU time is the worker's: the function used up its CPU limit, where
+    # The spinners' CPU time is the worker's: the function used up its CPU limit, where
     # counting the worker's session alone would have seen it wait.
     assert error.startswith("loss_pi_fn took longer than 3 s of CPU time"), error
     # ... and it ended with the worker, not when grading ends.
     assert not user_processes(account.pw_uid)
+
+
+# A fork bomb, slowed down: children that sleep, as many as the machine allows.
+FORK_BOMB = """
+import os as _os, time as _time
+
+def _fork_bomb(*args, **kwargs):
+    for _ in range(10_000):
+        if _os.fork() == 0:
+            _time.sleep(600)
+            _os._exit(0)
+    return None
+
+loss_pi_fn = _fork_bomb
+"""
+
+
+@needs_namespaces
+@as_the_student
+def test_a_fork_bomb_fails_its_own_task_at_the_users_process_cap(tmp_path, monkeypatch):
+    from grader.autograder import STUDENT, ensure_user, user_processes
+    from grader.sandbox import SANDBOX
+
+    account = ensure_user(STUDENT)
+    monkeypatch.setattr(SANDBOX, "user", STUDENT)
+    monkeypatch.setattr(limits, "STUDENT_PROCESSES", 64)  # the same rule, a smaller bomb
+    folder = submission(tmp_path, FORK_BOMB, labs=["vpg"])
+    tasks = [t for t in TASKS["vpg"].values() if t["kind"] == "loss_pi"][:1]
+    with reachable_by_others(folder, ROOT):
+        (got,) = run_many([("vpg", str(folder / "vpg.py"), tasks)], timeout_s=10)
+    (error,) = [r["error"] for r in got.values()]
+    assert "BlockingIOError" in error or "Resource temporarily unavailable" in error, error
+    assert not user_processes(account.pw_uid)  # the bomb's children ended with the worker
 
 
 @needs_root
