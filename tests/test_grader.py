@@ -2,6 +2,7 @@
 
 import json
 import os
+import re
 import subprocess
 import sys
 import zipfile
@@ -112,6 +113,7 @@ def test_the_expected_values_come_from_the_reference():
 
 
 def test_the_mistakes_feedback_comes_from_the_mutants():
+    from grader import make_results
     from grader.make_expected import (
         MISTAKES,
         fingerprint_line,
@@ -126,8 +128,13 @@ def test_the_mistakes_feedback_comes_from_the_mutants():
     # No mutant is ever named as another; grader/README.md gives the counts.
     expected = json.loads((ROOT / "grader" / "data" / "expected.json").read_text())
     counts = fingerprints(ran, committed, expected)
-    assert counts["other"] == 0, counts
-    assert fingerprint_line(counts) in (ROOT / "grader" / "README.md").read_text()
+    assert counts["other"] == 0, counts  # on any CPU
+    readme = (ROOT / "grader" / "README.md").read_text()
+    if make_results.reproduced_here()[0]:
+        assert fingerprint_line(counts) in readme
+    else:  # another CPU's kernels: a mutant whose outputs round differently goes unnamed
+        told = re.search(r"Of the (\d+) visible checks", readme)
+        assert told and int(told.group(1)) == sum(counts.values()), (told, counts)
     assert {lab: set(m) for lab, m in fresh.items()} == {
         lab: set(m) for lab, m in committed.items()
     }
