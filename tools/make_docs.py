@@ -10,7 +10,9 @@ markers is prose, kept as it is.
 - README.md ``benchmarks``: each benchmark's latest figures, from what it wrote
   to results/bench/ (benchmarks/record.py).
 - grader/README.md ``sealed``: each lab's sealed grading on one core against
-  Gradescope's default machine (``benchmarks/deployment.py --part sealed``).
+  Gradescope's default machine (``benchmarks/deployment.py --part sealed``);
+  ``load``: a lab's curve grading, quiet and beside CPU hogs
+  (``benchmarks/grading_under_load.py``).
 
     python tools/make_docs.py          # rewrite the sections
     python tools/make_docs.py --check  # exit 1 if one is out of date (a test runs this)
@@ -74,12 +76,15 @@ def flag_table() -> str:
     return "\n".join(rows)
 
 
-def bench_table() -> str:
-    """Every benchmark's latest figures, from results/bench/*.json (benchmarks/record.py)."""
+def bench_table(only: str | None = None) -> str:
+    """Every benchmark's latest figures, from results/bench/*.json (benchmarks/record.py);
+    only those of file ``only``, if given."""
     from benchmarks import record
 
     rows = ["| what | command | result | measured on |", "|---|---|---|---|"]
-    for _, command, r in record.load_all():
+    for name, command, r in record.load_all():
+        if only is not None and name != only:
+            continue
         m = r["machine"]
         where = f"{r['date']}, {m['cpu']} ({m['cores']} cores, torch {m['torch_cpu_capability']})"
         rows.append(f"| {cell(r['what'])} | `{command}` | {cell(r['summary'])} | {cell(where)} |")
@@ -120,6 +125,7 @@ SECTIONS = {
     ("README.md", "flags"): flag_table,
     ("README.md", "benchmarks"): bench_table,
     ("grader/README.md", "sealed"): sealed_table,
+    ("grader/README.md", "load"): lambda: bench_table("grading_under_load.json"),
 }
 
 
