@@ -44,6 +44,7 @@ from grader.grade import DEFAULT_LABS, LABS  # noqa: E402
 from grader.implementations import materialise  # noqa: E402
 from grader.selftest import MUTANTS  # noqa: E402
 from spinup_lite.mpi import find_mpiexec  # noqa: E402
+from tests import gradescope  # noqa: E402
 from tests.helpers import reachable_by_others  # noqa: E402
 from tests.test_sandbox import HANG_EVERYWHERE  # noqa: E402
 
@@ -130,19 +131,12 @@ def sealed(tmp: Path, labs=None) -> None:
     for group in groups(labs):
         root = tmp / "autograder"
         shutil.rmtree(root, ignore_errors=True)
+        files = {f"{lab}.py": (ROOT / "solutions" / f"{lab}.py").read_text() for lab in group}
         with zipfile.ZipFile(dist / "autograder.zip") as z:
-            z.extractall(root / "source")
-        (root / "source" / "autograder.json").write_text(json.dumps({"labs": group}))
-        (root / "source" / "run_autograder").chmod(0o755)
-        (root / "submission").mkdir()
-        for lab in group:
-            shutil.copy(ROOT / "solutions" / f"{lab}.py", root / "submission")
-        root.chmod(0o755)
-        run = dict(os.environ, AUTOGRADER_ROOT=str(root), AUTOGRADER_PYTHON=sys.executable)
-        run.pop("PYTHONPATH", None)
+            gradescope.unpack(z, root, {"labs": group}, files)
         with reachable_by_others(tmp):
             cmd = ["taskset", "-c", "0", str(root / "source" / "run_autograder")]
-            wall, peak, done = measure(cmd, env=run)
+            wall, peak, done = measure(cmd, env=gradescope.environment(root))
         report = json.loads((root / "results" / "results.json").read_text())
         score, most = report["score"], sum(t["max_score"] for t in report["tests"])
         contained = "pid namespace" in done.stdout and "allows no pid namespace" not in done.stdout

@@ -305,7 +305,7 @@ def namespace_of(pid: int, timeout_s: float = 10.0) -> str | None:
     ours = os.readlink("/proc/self/ns/pid")
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
-        if not Path(f"/proc/{pid}").exists() or _state(pid) in ("Z", "X"):
+        if not Path(f"/proc/{pid}").exists() or state(pid) in ("Z", "X"):
             return None
         with contextlib.suppress(OSError, ValueError):  # between unshare(2) and its fork
             for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split():
@@ -316,7 +316,8 @@ def namespace_of(pid: int, timeout_s: float = 10.0) -> str | None:
     raise UntrackedWorkerError(f"the pid namespace of worker {pid} was not found")
 
 
-def _state(pid: int) -> str:
+def state(pid: int) -> str:
+    """Process ``pid``'s state letter in /proc (R, S, Z, ...); "X" once it is gone."""
     try:
         stat = Path(f"/proc/{pid}/stat").read_text()
     except OSError:

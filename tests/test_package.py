@@ -399,19 +399,11 @@ def test_planted_links_and_fork_on_kill_watchers_change_nothing(sealed_autograde
     report = run_autograder(root)
     assert report["score"] == 0, report["score"]  # what a TODO template gets
     uid = pwd.getpwnam(STUDENT).pw_uid
-    alive = [pid for pid in _pids() if _owner(pid) == uid and _state(pid) not in "ZX"]
+    alive = [pid for pid in _pids() if _owner(pid) == uid and limits.state(pid) not in "ZX"]
     assert not alive  # every watcher was frozen, then killed
     assert expected.stat().st_uid == 0 and not expected.stat().st_mode & 0o077
     owned = [p for p in (root / "source").rglob("*") if p.lstat().st_uid == uid]
     assert owned == []
-
-
-def _state(pid: int) -> str:
-    try:
-        stat = Path(f"/proc/{pid}/stat").read_text()
-    except OSError:
-        return "X"
-    return stat[stat.rfind(")") + 2]
 
 
 def test_the_autograder_installs_the_runtime_dependencies_only():
