@@ -79,6 +79,7 @@ def main(argv=None) -> int:
     import torch
 
     from spinup_lite.checkpoint import policy_env
+    from spinup_lite.pixels import frames_per_action
 
     torch.set_num_threads(1)
     ac, ckpt, _ = load_policy(run, args.best)
@@ -89,7 +90,11 @@ def main(argv=None) -> int:
         from gymnasium.wrappers import RecordVideo
 
         video_dir = os.path.join(run, "videos")
-        env = RecordVideo(env, video_dir, episode_trigger=lambda _: True, disable_logger=True)
+        # One frame per action: an action held for k frames plays at 1/k of the env's rate.
+        fps = round(env.metadata.get("render_fps", 30) / frames_per_action(ckpt.get("wrappers")))
+        env = RecordVideo(
+            env, video_dir, episode_trigger=lambda _: True, disable_logger=True, fps=fps
+        )
     seed = args.test_seed
     torch.manual_seed(seed)
     env.action_space.seed(seed)

@@ -37,7 +37,9 @@ from spinup_lite.impl import (
 from spinup_lite.logger import MissingLogKeyError
 from spinup_lite.mpi import mpi_fork, proc_id
 from spinup_lite.normalize import check_normalizable
+from spinup_lite.pixels import preprocessing
 from spinup_lite.presets import PRESETS
+from spinup_lite.spaces import UnsupportedSpaceError, check_supported, image_shape
 
 
 def parse_hidden_sizes(words: list[str]) -> list[int]:
@@ -105,6 +107,13 @@ def build_parser() -> argparse.ArgumentParser:
         default="sync",
         help="how the copies step: sync (one after another, in this process) or async "
         "(a subprocess each: worth it for envs whose step is slow)",
+    )
+    add_bool_flag(
+        parser,
+        "--preprocess",
+        True,
+        "wrap an env observed through pixels in its preprocessing (spinup_lite/pixels.py: "
+        "CarRacing's crop to 84×84, grayscale, action repeat 4 and 4-frame stack)",
     )
     parser.add_argument(
         "--impl",
@@ -263,13 +272,21 @@ def check_before_start(args):
         args.env = resolve_env_id(args.env)
     except UnknownEnvError as exc:
         sys.exit(f"error: {exc}")
-    if args.norm_obs:
-        env = make_env(args.env, quiet=True)
-        env.close()
-        try:
+    env = make_env(args.env, quiet=True, wrappers=preprocessing(args.env, args.preprocess))
+    env.close()
+    try:
+        check_supported(env.observation_space, env.action_space, args.dist)
+        if image_shape(env.observation_space) is not None:
+            if not lab.images:
+                raise UnsupportedSpaceError(
+                    f"the {lab.name} lab does not train on images ({args.env}'s observations "
+                    f"are {env.observation_space}); the labs that do: "
+                    + ", ".join(name for name, other in LABS.items() if other.images)
+                )
+        elif args.norm_obs:
             check_normalizable(env.observation_space)
-        except ValueError as exc:
-            sys.exit(f"error: {exc}")
+    except ValueError as exc:
+        sys.exit(f"error: {exc}")
     try:
         impl = load_impl(args.algo, args.impl)
     except ImplError as exc:
@@ -313,6 +330,7 @@ def algo_kwargs(args) -> dict:
         seed=args.seed,
         num_envs=args.num_envs,
         vector=args.vector,
+        preprocess=args.preprocess,
         output_dir=run_dir(args),
         progress=args.progress,
         tensorboard=args.tensorboard,

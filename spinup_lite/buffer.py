@@ -56,14 +56,20 @@ class GAEBuffer:
         size: steps this process collects per epoch, over all its sub-envs (N · T).
         num_envs: N, the sub-envs that step together.
 
+        obs_dtype: how observations are kept: float32, or uint8 for images (a quarter of
+            the bytes; their tensors stay uint8 too, and the network scales them).
+
     Each array is ``[T, N, ...]``: ``obs[t, i]`` is sub-env i's observation at step t.
     """
 
-    def __init__(self, obs_shape, act_shape, size: int, gamma: float, lam: float, num_envs=1):
+    def __init__(
+        self, obs_shape, act_shape, size: int, gamma: float, lam: float, num_envs=1,
+        obs_dtype=np.float32,
+    ):  # fmt: skip
         if size % num_envs:
             raise ValueError(f"{size} steps do not divide evenly among {num_envs} sub-envs")
         steps = size // num_envs
-        self.obs = np.zeros((steps, num_envs, *obs_shape), dtype=np.float32)
+        self.obs = np.zeros((steps, num_envs, *obs_shape), dtype=obs_dtype)
         self.act = np.zeros((steps, num_envs, *act_shape), dtype=np.float32)
         self.rew = np.zeros((steps, num_envs), dtype=np.float32)
         self.val = np.zeros((steps, num_envs), dtype=np.float32)
@@ -160,7 +166,7 @@ class GAEBuffer:
             terminated=self.terminated,
             done=self.done,
         )
-        out = {k: torch.tensor(v, dtype=torch.float32) for k, v in data.items()}
+        out = as_tensors(data)
         self._clear_ends()
         return out
 
@@ -175,7 +181,7 @@ class GAEBuffer:
         self._take()
         keep = by_env(self.episode_ended) > 0
         data = dict(obs=self.obs, act=self.act, rew=self.rew, logp=self.logp, episode_end=self.done)
-        out = {k: torch.tensor(by_env(v)[keep], dtype=torch.float32) for k, v in data.items()}
+        out = as_tensors({k: by_env(v)[keep] for k, v in data.items()})
         self._clear_ends()
         return out
 
@@ -193,7 +199,7 @@ class GAEBuffer:
             obs=self.obs, act=self.act, adv=self.adv, ret=self.adv + self.val, val=self.val,
             logp=self.logp,
         )  # fmt: skip
-        return {k: torch.tensor(by_env(v), dtype=torch.float32) for k, v in data.items()}
+        return as_tensors({k: by_env(v) for k, v in data.items()})
 
     def get(self) -> dict[str, torch.Tensor]:
         """Return the epoch's data and empty the buffer.
@@ -208,7 +214,15 @@ class GAEBuffer:
         adv_mean, adv_std = mpi_statistics_scalar(self.adv)
         adv = (self.adv - adv_mean) / (adv_std + 1e-8)
         data = dict(obs=self.obs, act=self.act, ret=self.ret, adv=adv, logp=self.logp)
-        return {k: torch.tensor(by_env(v), dtype=torch.float32) for k, v in data.items()}
+        return as_tensors({k: by_env(v) for k, v in data.items()})
+
+
+def as_tensors(data: dict[str, np.ndarray]) -> dict[str, torch.Tensor]:
+    """Copies as float32 tensors, except uint8 image observations, which stay uint8."""
+    return {
+        k: torch.tensor(v) if v.dtype == np.uint8 else torch.tensor(v, dtype=torch.float32)
+        for k, v in data.items()
+    }
 
 
 def by_env(x: np.ndarray) -> np.ndarray:

@@ -9,6 +9,7 @@ A checkpoint (``model.pt``) is a plain dict of tensors, numbers and strings:
      "env_id": "CartPole-v1", "epoch": 49,
      "AverageEpRet": 470.2,          # what progress.txt measured for these weights
      "settings": {"norm_obs": False, "gamma": 0.99, ...},   # what changes its meaning
+     "wrappers": [],                 # the env's preprocessing (spinup_lite/pixels.py)
      "obs_norm": None}               # or --norm_obs's {"mean", "var", "count"}
 
 so it loads with ``torch.load(path)`` and its default ``weights_only=True``:
@@ -28,14 +29,22 @@ from .actor_critic import ACTIVATIONS, MLPActorCritic
 
 
 def space_to_dict(space: spaces.Space) -> dict:
+    """A space as plain data. A Box's bounds are one number where every entry shares it
+    (an image's 0 and 255: not 28 224 of each), and its dtype is kept (uint8 for images)."""
     if isinstance(space, spaces.Discrete):
         return {"type": "Discrete", "n": int(space.n), "start": int(space.start)}
     if isinstance(space, spaces.Box):
+
+        def bound(values):
+            same = values.size > 1 and bool(np.all(values == values.flat[0]))
+            return float(values.flat[0]) if same else values.astype(float).tolist()
+
         return {
             "type": "Box",
             "shape": list(space.shape),
-            "low": space.low.astype(float).tolist(),
-            "high": space.high.astype(float).tolist(),
+            "low": bound(space.low),
+            "high": bound(space.high),
+            "dtype": str(space.dtype),
         }
     raise ValueError(f"can't save space {space}")
 
@@ -43,8 +52,11 @@ def space_to_dict(space: spaces.Space) -> dict:
 def space_from_dict(d: dict) -> spaces.Space:
     if d["type"] == "Discrete":
         return spaces.Discrete(d["n"], start=d.get("start", 0))
-    low, high = np.array(d["low"], np.float32), np.array(d["high"], np.float32)
-    return spaces.Box(low, high, shape=tuple(d["shape"]), dtype=np.float32)
+    dtype = np.dtype(d.get("dtype", "float32"))
+    shape = tuple(d["shape"])
+    low = np.broadcast_to(np.array(d["low"], dtype), shape)
+    high = np.broadcast_to(np.array(d["high"], dtype), shape)
+    return spaces.Box(low, high, shape=shape, dtype=dtype)
 
 
 def save_checkpoint(
@@ -79,14 +91,21 @@ def load_actor_critic(path: str) -> tuple[MLPActorCritic, dict]:
 
 def policy_env(ckpt: dict, render_mode: str | None = None, wrap=None, **make_kwargs):
     """The env a checkpoint's policy plays, as in training: ``ckpt['env_id']`` (with
-    ``make_kwargs``), cut at training's ``max_ep_len`` where the env's own limit is longer,
+    ``make_kwargs``) in training's preprocessing stack (``ckpt['wrappers']``), cut at
+    training's ``max_ep_len`` where the env's own limit is longer,
     and, for a ``--norm_obs`` policy, its saved observation statistics applied, frozen.
     ``wrap(env)``, if given, goes between the env and the normalisation: a perturbation of
     what the env shows (noise on its observations) or does."""
     from .envs import cut_at, make_env
     from .normalize import frozen_observations
 
-    env = make_env(ckpt["env_id"], render_mode=render_mode, quiet=True, **make_kwargs)
+    env = make_env(
+        ckpt["env_id"],
+        render_mode=render_mode,
+        quiet=True,
+        wrappers=ckpt.get("wrappers"),
+        **make_kwargs,
+    )
     env = cut_at(env, ckpt.get("settings", {}).get("max_ep_len"))
     if wrap is not None:
         env = wrap(env)

@@ -18,6 +18,8 @@ from gymnasium import spaces
 from gymnasium.vector import AsyncVectorEnv, AutoresetMode, SyncVectorEnv, VectorEnv
 from gymnasium.vector.utils import batch_space
 
+from .pixels import apply_stack
+
 # Ids from the lab sheet and from Gym-era tutorials, and what Gymnasium calls them now.
 ALIASES = {
     "LunarLander-v2": "LunarLander-v3",
@@ -64,17 +66,30 @@ def resolve_env_id(env_id: str, quiet: bool = False) -> str:
     )
 
 
-def make_env(env_id: str, render_mode: str | None = None, quiet: bool = False, **kwargs):
-    """``gym.make`` for any Gymnasium id, old ids included.
+def make_env(
+    env_id: str, render_mode: str | None = None, quiet: bool = False, wrappers=None, **kwargs
+):
+    """``gym.make`` for any Gymnasium id, old ids included, then the preprocessing
+    ``wrappers`` (a stack of :mod:`spinup_lite.pixels`; none by default).
 
     Continuous actions are clipped to the action space's bounds by
     ``gymnasium.wrappers.ClipAction``: a Gaussian policy can sample any real
     number, and the agent learns from the action it sampled, not the clipped one.
     """
     env = gym.make(resolve_env_id(env_id, quiet), render_mode=render_mode, **kwargs)
+    env = apply_stack(env, wrappers)
     if isinstance(env.action_space, spaces.Box):
         env = gym.wrappers.ClipAction(env)
     return env
+
+
+def bounded_action_space(env_id: str) -> spaces.Space:
+    """The env's own action space, bounds and all: ClipAction's is (-inf, inf), as any
+    action is valid once clipped, but a Beta policy's samples span the bounds themselves."""
+    env = gym.make(resolve_env_id(env_id, quiet=True))
+    space = env.action_space
+    env.close()
+    return space
 
 
 # How the sub-envs of --num_envs N step: one after another in this process, or each in a
@@ -90,8 +105,8 @@ def cut_at(env, max_ep_len: int | None):
     return gym.wrappers.TimeLimit(env, max_ep_len)
 
 
-def _sub_env(env_id: str, max_ep_len: int | None):
-    return cut_at(make_env(env_id, quiet=True), max_ep_len)
+def _sub_env(env_id: str, max_ep_len: int | None, wrappers=None):
+    return cut_at(make_env(env_id, quiet=True, wrappers=wrappers), max_ep_len)
 
 
 def make_vector_env(
@@ -100,6 +115,7 @@ def make_vector_env(
     vector: str = "sync",
     max_ep_len: int | None = None,
     quiet: bool = False,
+    wrappers=None,
 ) -> gym.vector.VectorEnv:
     """``num_envs`` copies of :func:`make_env`'s env, stepping together (Gymnasium's vector API).
 
@@ -108,13 +124,13 @@ def make_vector_env(
     observation, and the ended episode's last one in ``infos["final_obs"]``,
     which is the state a truncated path bootstraps from. ``max_ep_len`` is a
     ``TimeLimit`` on each sub-env, so a path cut by it ends as the env's own
-    time limit ends one: ``truncated``.
+    time limit ends one: ``truncated``. ``wrappers`` is :func:`make_env`'s.
     """
     if vector not in VECTOR_MODES:
         raise ValueError(f"--vector must be one of {', '.join(VECTOR_MODES)}, not {vector!r}")
     if num_envs < 1:
         raise ValueError(f"--num_envs must be at least 1, not {num_envs}")
-    make_one = functools.partial(_sub_env, resolve_env_id(env_id, quiet), max_ep_len)
+    make_one = functools.partial(_sub_env, resolve_env_id(env_id, quiet), max_ep_len, wrappers)
     if num_envs == 1 and vector == "sync":
         return OneEnv(make_one)
     kwargs = dict(autoreset_mode=AutoresetMode.SAME_STEP)

@@ -51,6 +51,13 @@ def actor_shapes(observation_space, action_space, hidden_sizes) -> dict[str, tup
     return shapes
 
 
+def has_numpy_version(ac) -> bool:
+    """Whether :class:`NumpyActorCritic` can copy ``ac``: MLPs on vector (or one-hot)
+    observations, with a categorical or Gaussian policy; not a CNN, nor a Beta head."""
+    nets = (ac.v.v_net, getattr(ac.pi, "logits_net", None) or getattr(ac.pi, "mu_net", None))
+    return all(net is not None and net.torso is None for net in nets)
+
+
 class NumpyMLP:
     """The forward pass of an :class:`~spinup_lite.actor_critic.MLP`, for one input or a
     batch ``[N, ...]`` of them.

@@ -68,7 +68,8 @@ def test_discrete_observations_are_one_hot_encoded():
         (spaces.Tuple((BOX4, BOX4)), "Tuple"),
         (spaces.MultiDiscrete([2, 3]), "MultiDiscrete"),
         (spaces.MultiBinary(3), "MultiBinary"),
-        (spaces.Box(0, 255, (84, 84, 3), np.uint8), "image"),
+        # An image the CNN takes is (H, W, C); tests/test_pixels.py has the other refusals.
+        (spaces.Box(0, 255, (4, 84, 84), np.uint8), "channels-first"),
     ],
 )
 def test_unsupported_observation_spaces_name_the_space(space, words):

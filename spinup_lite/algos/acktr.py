@@ -70,6 +70,9 @@ LAB = Lab(
     columns=("StepScale",),
     batch="gae",
     num_envs=8,
+    # K-FAC's factors are a linear layer's, recorded once per network's pass: a CNN torso
+    # that both networks run has neither.
+    images=False,
     compare_with="a2c",
     results_note=(
         "ACKTR takes A2C's steps along K-FAC's natural gradient, inside a trust region "

@@ -6,21 +6,24 @@ import os
 import random
 import shutil
 import signal
+import sys
 import time
 from dataclasses import dataclass, field
 from types import SimpleNamespace
 
 import numpy as np
 import torch
+from gymnasium import spaces
 
 from ..actor_critic import ACTIVATIONS, MLPActorCritic
 from ..buffer import GAEBuffer
 from ..checkpoint import save_checkpoint
-from ..envs import make_vector_env, sub_env_seeds
+from ..envs import bounded_action_space, make_vector_env, sub_env_seeds
 from ..logger import EpochLogger
 from ..mpi import mpi_sum, num_procs, proc_id, sync_params
 from ..normalize import ObsNormalizer, RewardScaler, check_normalizable
-from ..numpy_policy import NumpyActorCritic
+from ..numpy_policy import NumpyActorCritic, has_numpy_version
+from ..spaces import image_shape
 
 
 def seed_everything(seed: int) -> None:
@@ -38,6 +41,7 @@ class Run:
     """
 
     env: object
+    action_space: spaces.Space  # the actor's: the env's, or its bounds for a Beta head
     ac: MLPActorCritic
     buf: GAEBuffer
     logger: EpochLogger
@@ -50,6 +54,7 @@ class Run:
     obs_norm: ObsNormalizer | None = None  # --norm_obs
     reward_scale: RewardScaler | None = None  # --norm_reward
     settings: dict = field(default_factory=dict)  # the flags that model.pt records
+    wrappers: list = field(default_factory=list)  # the env's preprocessing stack, also recorded
     episodes: Episodes | None = None  # from start_episodes
     best_ret: float = -np.inf  # the highest AverageEpRet so far: model_best.pt's
     start_time: float = field(default_factory=time.time)
@@ -98,8 +103,14 @@ def epoch_layout(
     return per_env, n_steps or per_env
 
 
-def start_run(config: dict, rollout_steps: int | None = None) -> Run:
+def start_run(
+    config: dict, rollout_steps: int | None = None, critic_trains_torso: bool = False
+) -> Run:
     """Seed, build the env, the actor-critic, the buffer and the logger from an algorithm's args.
+
+    ``config["wrappers"]`` is the env's preprocessing stack (:mod:`spinup_lite.pixels`),
+    and ``critic_trains_torso`` whether an image's CNN learns from the critic's loss too
+    (:class:`~spinup_lite.actor_critic.MLPActorCritic`).
 
     The buffer holds one rollout: ``rollout_steps`` steps of each sub-env (A2C's
     n_steps), or by default the whole epoch's share of this process.
@@ -120,16 +131,31 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
     seed = config["seed"] + 10000 * proc_id()
     seed_everything(seed)
     env = make_vector_env(
-        config["env_id"], num_envs, config["vector"], config["max_ep_len"], quiet=proc_id() != 0
+        config["env_id"],
+        num_envs,
+        config["vector"],
+        config["max_ep_len"],
+        quiet=proc_id() != 0,
+        wrappers=config.get("wrappers"),
     )
     env.reset(seed=sub_env_seeds(seed, num_envs))  # later resets continue these RNG streams
     env.action_space.seed(seed)
     obs_space, act_space = env.single_observation_space, env.single_action_space
+    if config.get("dist") == "beta" and isinstance(act_space, spaces.Box):
+        act_space = bounded_action_space(config["env_id"])
+    if config.get("norm_obs") and image_shape(obs_space) is not None:
+        # The CNN scales pixels to [0, 1] itself; a running mean and std of each pixel would
+        # turn the frames into noise around 0, which a uint8 buffer can't even hold.
+        if proc_id() == 0 and not config["quiet"]:
+            print("Note: --norm_obs does not apply to images; off for this run.", file=sys.stderr)
+        config = {**config, "norm_obs": False}
     if config.get("norm_obs"):
         check_normalizable(obs_space)
 
     ac_kwargs = {"hidden_sizes": list(config["hidden_sizes"]), "activation": config["activation"]}
-    ac_kwargs.update({k: config[k] for k in ("init", "log_std") if k in config})
+    ac_kwargs.update({k: config[k] for k in ("init", "log_std", "dist") if k in config})
+    if image_shape(obs_space) is not None:
+        ac_kwargs["critic_trains_torso"] = critic_trains_torso
     ac = MLPActorCritic(
         obs_space, act_space, **{**ac_kwargs, "activation": ACTIVATIONS[config["activation"]]}
     )
@@ -138,8 +164,9 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
     act_shape = () if act_space.shape is None else act_space.shape
     obs_shape = () if obs_space.shape is None else obs_space.shape
     buf = GAEBuffer(
-        obs_shape, act_shape, rollout_steps * num_envs, config["gamma"], config["lam"], num_envs
-    )
+        obs_shape, act_shape, rollout_steps * num_envs, config["gamma"], config["lam"], num_envs,
+        obs_dtype=obs_space.dtype if image_shape(obs_space) is not None else np.float32,
+    )  # fmt: skip
 
     logger = EpochLogger(
         config["output_dir"],
@@ -151,6 +178,7 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
     logger.save_config({**config, "num_procs": num_procs()})
     return Run(
         env,
+        act_space,
         ac,
         buf,
         logger,
@@ -163,6 +191,7 @@ def start_run(config: dict, rollout_steps: int | None = None) -> Run:
         obs_norm=ObsNormalizer(obs_shape) if config.get("norm_obs") else None,
         reward_scale=RewardScaler(num_envs, config["gamma"]) if config.get("norm_reward") else None,
         settings={k: config[k] for k in RECORDED_SETTINGS if k in config},
+        wrappers=list(config.get("wrappers") or []),
     )
 
 
@@ -220,7 +249,7 @@ def collect_experience(run: Run) -> None:
     env's own return.
     """
     env, buf, logger, ep = run.env, run.buf, run.logger, run.episodes
-    ac = NumpyActorCritic(run.ac, run.rng)
+    ac = acting_copy(run.ac, run.rng)
     seen = run.obs_norm or (lambda obs, update=True: obs)  # what the policy sees
     for _ in range(buf.max_size):
         obs = seen(ep.obs)
@@ -255,6 +284,35 @@ def collect_experience(run: Run) -> None:
         for i, next_val in zip(running, ac.step_batch(seen(ep.obs[running], update=False))[1]):
             buf.end_path(i, "cut", next_val)
     logger.store(VVals=buf.val)
+
+
+def acting_copy(ac, rng: np.random.Generator):
+    """What acts during a rollout: a numpy copy of the networks (:class:`NumpyActorCritic`),
+    or, where numpy has no version of them (a CNN, a Beta head), the torch networks
+    themselves, sampling from torch's seeded generator (:class:`TorchActing`)."""
+    if has_numpy_version(ac):
+        return NumpyActorCritic(ac, rng)
+    return TorchActing(ac)
+
+
+class TorchActing:
+    """``step_batch`` and ``value_batch`` of :class:`NumpyActorCritic`, on the torch networks.
+
+    For a CNN the convolutions dominate each step, and torch runs them far faster
+    than numpy could; its per-call overhead, which the numpy copy exists to avoid
+    on small MLPs, is small beside them.
+    """
+
+    def __init__(self, ac):
+        self.ac = ac
+
+    def step_batch(self, obs):
+        a, v, logp = self.ac.step(obs)
+        return a, v.astype(np.float64), logp.astype(np.float64)
+
+    def value_batch(self, obs):
+        with torch.inference_mode():
+            return self.ac.v(torch.as_tensor(obs, dtype=torch.float32)).numpy().astype(np.float64)
 
 
 def stop_episodes(run: Run) -> None:
@@ -311,13 +369,14 @@ def save_policies(run: Run, epoch: int, measured, ep_ret: float) -> None:
         run.ac_kwargs,
         SimpleNamespace(
             observation_space=run.env.single_observation_space,
-            action_space=run.env.single_action_space,
+            action_space=run.action_space,
         ),
         state_dict=measured,
         env_id=run.env_id,
         epoch=epoch,
         AverageEpRet=ep_ret,
         settings=run.settings,
+        wrappers=run.wrappers,
         obs_norm=None if run.obs_norm is None else run.obs_norm.state_dict(),
     )
     if ep_ret > run.best_ret:  # NaN (no episode ended) never is

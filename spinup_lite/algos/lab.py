@@ -96,6 +96,12 @@ class LoopSettings:
         choices=("default", "orthogonal"),
     )
     log_std: float = setting(-0.5, "where a Gaussian policy's log standard deviation starts")
+    dist: str = setting(
+        "gaussian",
+        "the policy's head for Box actions: a diagonal Gaussian (its samples clipped to the "
+        "bounds by the env) or a Beta distribution scaled to the bounds",
+        choices=("gaussian", "beta"),
+    )
 
     def __post_init__(self):
         hints = typing.get_type_hints(type(self))
@@ -231,6 +237,7 @@ class Lab:
     # advantage, the λ-return target and V at collection time.
     batch: str = "flat"
     critic: bool = True  # False: no V columns in the table
+    images: bool = True  # False: the lab can't train a CNN (image observations are refused)
     num_envs: int = 1  # --num_envs when it is not given
     initial_state: Callable[[dict], dict] = lambda settings: {}
     # env id -> the settings the grader's curve check uses on it, beyond grader.curves.ENVS's;

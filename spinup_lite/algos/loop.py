@@ -12,6 +12,8 @@ for k = 0, 1, 2, ...:                          (one epoch: steps_per_epoch env s
 
 from __future__ import annotations
 
+from ..envs import resolve_env_id
+from ..pixels import preprocessing
 from .common import (
     close_run,
     collect_experience,
@@ -31,6 +33,7 @@ def train(
     seed: int = 0,
     num_envs: int | None = None,
     vector: str = "sync",
+    preprocess: bool = True,
     output_dir: str | None = None,
     quiet: bool = False,
     progress: str = "table",
@@ -50,6 +53,9 @@ def train(
         num_envs, vector: the env copies each process steps together (None: the lab's
             default, ``lab.num_envs``), and how: ``"sync"`` (one after another) or
             ``"async"`` (a subprocess each).
+        preprocess: wrap the env in its preprocessing stack, if it has one
+            (:data:`spinup_lite.pixels.PREPROCESSING`: CarRacing's crop, grayscale,
+            action repeat and frame stack); recorded in config.json and model.pt.
         output_dir: where progress.txt, config.json, model.pt and model_best.pt go
             (None: nowhere).
         quiet: don't print the epoch table.
@@ -71,13 +77,18 @@ def train(
         seed=seed,
         num_envs=lab.num_envs if num_envs is None else num_envs,
         vector=vector,
+        preprocess=preprocess,
+        wrappers=preprocessing(resolve_env_id(env_id, quiet=True), preprocess),
         output_dir=output_dir,
         quiet=quiet,
         progress=progress,
         tensorboard=tensorboard,
         **{**settings, "hidden_sizes": list(settings["hidden_sizes"])},
     )
-    run = start_run(config, rollout_steps=settings.get("n_steps"))
+    # One optimiser over the whole actor-critic steps one summed loss: the critic's part of
+    # it trains an image's shared CNN too.
+    one_loss = any(net == "ac" for net, _, _ in lab.optimizers.values())
+    run = start_run(config, rollout_steps=settings.get("n_steps"), critic_trains_torso=one_loss)
     ctx = UpdateContext.build(lab, run.ac, run.logger, settings)
     batch = lab.batch_of(run.buf)
     updates = settings["epochs"] * run.rollouts_per_epoch
