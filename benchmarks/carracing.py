@@ -55,7 +55,8 @@ from spinup_lite.plot import read_progress  # noqa: E402
 ENV = "CarRacing-v3"
 OUT = ROOT / "results" / "carracing"
 RUNS = OUT / "runs"
-LAST = 5  # epochs averaged for the final return
+LAST = 5  # epochs averaged for the final return, and for the goal
+GOAL, GOAL_FRAMES = 500.0, 1_000_000
 
 
 def frames_per_step(config: dict) -> int:
@@ -96,6 +97,9 @@ def summarise(run: Path) -> dict:
     returns = np.asarray(rows["AverageEpRet"], dtype=float)
     steps = np.asarray(rows["TotalEnvInteracts"], dtype=float)
     best = int(np.nanargmax(returns))
+    frames = steps * per_step
+    within = returns[frames <= GOAL_FRAMES]
+    means = np.convolve(within, np.ones(LAST) / LAST, mode="valid") if len(within) >= LAST else []
     machine = json.loads((run / "machine.json").read_text())
     return {
         "machine": f"{machine['cpu']} ({machine['cores']} cores)",
@@ -106,6 +110,7 @@ def summarise(run: Path) -> dict:
         "final_return": float(np.nanmean(returns[-LAST:])),
         "best_return": float(returns[best]),
         "best_frames": int(steps[best]) * per_step,
+        "best_mean": float(np.max(means)) if len(means) else float("nan"),
         "wall_minutes": float(rows["Time"][-1]) / 60,
         "cpu": config.get("num_procs", 1),
         "returns": returns.tolist(),
@@ -142,15 +147,45 @@ def report_text(summaries: list[dict]) -> str:
             f"{s['best_return']:.1f} ({s['best_frames']:,}) | {s['wall_minutes']:.0f} min | "
             f"{s['cpu']} |"
         )
+    if len(summaries) > 1:
+        # The heads at equal frames: the shortest run's.
+        epochs = min(s["epochs"] for s in summaries)
+        frames = summaries[0]["frames_axis"][epochs - 1]
+        scores = ", ".join(
+            f"{s['dist']} {np.nanmean(s['returns'][:epochs]):.1f} "
+            f"(its last 5 of them: {np.nanmean(s['returns'][epochs - LAST : epochs]):.1f})"
+            for s in summaries
+        )
+        lines += [
+            "",
+            f"At equal frames, the first {epochs} epochs ({frames:,.0f} frames), the mean",
+            f"AverageEpRet over them: {scores}.",
+        ]
     lines += [
         "",
         "A return is AverageEpRet, the mean over the epoch's finished episodes of the",
         "env's own reward: +1000/N for each of the track's N tiles visited, −0.1 a frame;",
-        "a lap in 732 frames scores 926.8. The issue's goal is 500 within 1M frames.",
+        "a lap in 732 frames scores 926.8. The goal set for this benchmark is 500 within 1M",
+        "frames, as the mean of 5 consecutive epochs. Reached: "
+        + "; ".join(
+            f"{s['dist']}, at most {s['best_mean']:.1f} "
+            f"({'met' if s['best_mean'] >= GOAL else 'not met'})"
+            for s in summaries
+        )
+        + ".",
         "Wall times are the runs' own Time columns, on " + summaries[0]["machine"] + ",",
         "one run at a time.",
         "",
         "![AverageEpRet against frames](curve.png)",
+        "",
+        "Each `<head>.mp4` is one episode of that run's last policy, sampled actions (the",
+        "command writes `videos/rl-video-episode-0.mp4` in the run's folder):",
+        "",
+        *(
+            f"    python test.py --exp_name {s['dist']} --data_dir results/carracing/runs "
+            "--episodes 1 --video"
+            for s in summaries
+        ),
         "",
     ]
     return "\n".join(lines)

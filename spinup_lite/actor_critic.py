@@ -22,7 +22,7 @@ Image observations (a uint8 ``Box(H, W, C)``: CarRacing's frames, or the stack o
 84 × 84 grayscale frames that :mod:`spinup_lite.pixels` makes of them) go through
 a CNN first (:class:`NatureCNN`), one torso that the actor and the critic share:
 its 512 features are the input of both MLPs. The torso is the actor's
-(``ac.pi``'s parameters, ``ac.pi.torso``), so a lab with an optimiser for each
+(``ac.pi.net.torso``, among ``ac.pi``'s parameters), so a lab with an optimiser for each
 network (PPO, VPG) steps it with the policy's optimiser, and the critic's loss
 trains only the critic's own layers: it reads the features detached, so that
 its many steps at its own learning rate do not pull the features the policy

@@ -212,3 +212,19 @@ def test_train_py_refuses_a_network_it_cant_build_before_writing_anything(flags,
     )
     assert says in result.stderr and "Traceback" not in result.stderr
     assert not (workdir / "data").exists()
+
+
+def test_the_committed_carracing_report_is_what_its_runs_give():
+    from benchmarks.carracing import OUT, report_text, runs, summarise
+
+    summaries = [summarise(run) for run in runs()]
+    assert summaries, "results/carracing/runs holds no run"
+    assert (OUT / "README.md").read_text() == report_text(summaries)
+    assert max(s["frames"] for s in summaries) >= 500_000
+    assert list(OUT.glob("*.mp4")), "the trained policy's video"
+    # What README.md quotes of the longest run.
+    longest = max(summaries, key=lambda s: s["frames"])
+    readme = (ROOT / "README.md").read_text()
+    assert f"{longest['frames']:,} frames" in readme
+    assert f"**{longest['final_return']:.1f}**" in readme
+    assert f"took {longest['wall_minutes']:.0f} minutes" in readme
