@@ -39,7 +39,7 @@ from spinup_lite.mpi import mpi_fork, proc_id
 from spinup_lite.normalize import check_normalizable
 from spinup_lite.pixels import preprocessing
 from spinup_lite.presets import PRESETS
-from spinup_lite.spaces import UnsupportedSpaceError, check_supported, image_shape
+from spinup_lite.spaces import image_shape
 
 
 def parse_hidden_sizes(words: list[str]) -> list[int]:
@@ -275,15 +275,9 @@ def check_before_start(args):
     env = make_env(args.env, quiet=True, wrappers=preprocessing(args.env, args.preprocess))
     env.close()
     try:
-        check_supported(env.observation_space, env.action_space, args.dist)
-        if image_shape(env.observation_space) is not None:
-            if not lab.images:
-                raise UnsupportedSpaceError(
-                    f"the {lab.name} lab does not train on images ({args.env}'s observations "
-                    f"are {env.observation_space}); the labs that do: "
-                    + ", ".join(name for name, other in LABS.items() if other.images)
-                )
-        elif args.norm_obs:
+        lab.check_spaces(env.observation_space, env.action_space, args.dist)
+        # Images ignore --norm_obs (start_run says so): the CNN scales its pixels itself.
+        if args.norm_obs and image_shape(env.observation_space) is None:
             check_normalizable(env.observation_space)
     except ValueError as exc:
         sys.exit(f"error: {exc}")

@@ -114,7 +114,7 @@ def summarise(run: Path) -> dict:
         "wall_minutes": float(rows["Time"][-1]) / 60,
         "cpu": config.get("num_procs", 1),
         "returns": returns.tolist(),
-        "frames_axis": (steps * per_step).tolist(),
+        "frames_axis": frames.tolist(),
     }
 
 
@@ -221,20 +221,12 @@ def report_part():
 
 
 def raw_rate(num_envs: int, steps: int) -> float:
-    """Steps per second of the preprocessed vector env alone: random actions, no network."""
-    from spinup_lite.envs import make_vector_env
+    """Steps per second of the preprocessed env alone (async with several): random actions."""
+    from benchmarks.vector import raw_vector_rate
     from spinup_lite.pixels import preprocessing
 
     vector = "sync" if num_envs == 1 else "async"
-    envs = make_vector_env(ENV, num_envs, vector, quiet=True, wrappers=preprocessing(ENV))
-    envs.reset(seed=0)
-    envs.action_space.seed(0)
-    start = time.perf_counter()
-    for _ in range(steps // num_envs):
-        envs.step(envs.action_space.sample())
-    rate = steps / (time.perf_counter() - start)
-    envs.close()
-    return rate
+    return raw_vector_rate(ENV, num_envs, steps, vector, wrappers=preprocessing(ENV))
 
 
 def collect_and_update(num_envs: int, steps: int) -> tuple[float, float]:
@@ -254,7 +246,7 @@ def collect_and_update(num_envs: int, steps: int) -> tuple[float, float]:
         num_envs=num_envs, vector="sync" if num_envs == 1 else "async", output_dir=None,
         quiet=True, wrappers=preprocessing(ENV),
     )  # fmt: skip
-    run = start_run(config, critic_trains_torso=True)
+    run = start_run(config, lab=lab)
     ctx = UpdateContext.build(lab, run.ac, run.logger, settings)
     start_episodes(run)
     start = time.perf_counter()

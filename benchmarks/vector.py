@@ -48,9 +48,12 @@ from spinup_lite.impl import load_impl  # noqa: E402
 STEPS = 4000
 
 
-def raw_vector_rate(env_id: str, num_envs: int, steps: int = STEPS) -> float:
-    """Env steps per second of the vector env alone: random actions, no network."""
-    envs = make_vector_env(env_id, num_envs, quiet=True)
+def raw_vector_rate(
+    env_id: str, num_envs: int, steps: int = STEPS, vector: str = "sync", wrappers=None
+) -> float:
+    """Env steps per second of the vector env alone (``wrappers``: its preprocessing):
+    random actions, no network."""
+    envs = make_vector_env(env_id, num_envs, vector, quiet=True, wrappers=wrappers)
     envs.reset(seed=0)
     envs.action_space.seed(0)
     start = time.perf_counter()

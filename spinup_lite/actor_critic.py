@@ -44,6 +44,7 @@ from torch import nn
 from torch.distributions import Beta, Categorical, Normal
 
 from .spaces import (
+    DISTRIBUTIONS,
     SUPPORTED,
     UnsupportedSpaceError,
     action_output,
@@ -53,7 +54,6 @@ from .spaces import (
 )
 
 ACTIVATIONS = {"tanh": nn.Tanh, "relu": nn.ReLU, "elu": nn.ELU}
-DISTRIBUTIONS = ("gaussian", "beta")  # the policy heads for Box actions
 
 __all__ = [
     "ACTIVATIONS",

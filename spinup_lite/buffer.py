@@ -55,7 +55,6 @@ class GAEBuffer:
         act_shape: shape of one action (``()`` for a Discrete space).
         size: steps this process collects per epoch, over all its sub-envs (N · T).
         num_envs: N, the sub-envs that step together.
-
         obs_dtype: how observations are kept: float32, or uint8 for images (a quarter of
             the bytes; their tensors stay uint8 too, and the network scales them).
 

@@ -15,6 +15,8 @@ SUPPORTED = (
     "Box(H, W, C); action spaces Discrete or Box with one dimension."
 )
 
+# The policy heads for Box actions (spinup_lite.actor_critic: GaussianActor, BetaActor).
+DISTRIBUTIONS = ("gaussian", "beta")
 # The smallest image the Nature CNN's three convolutions (8×8 stride 4, 4×4 stride 2, 3×3
 # stride 1) leave at least one pixel of.
 MIN_IMAGE_SIDE = 36

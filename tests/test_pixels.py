@@ -228,3 +228,13 @@ def test_the_committed_carracing_report_is_what_its_runs_give():
     assert f"{longest['frames']:,} frames" in readme
     assert f"**{longest['final_return']:.1f}**" in readme
     assert f"took {longest['wall_minutes']:.0f} minutes" in readme
+
+
+def test_train_itself_refuses_images_for_a_lab_without_them_before_writing(tmp_path):
+    from spinup_lite.algos import get_lab, train
+    from spinup_lite.impl import load_impl
+
+    out = tmp_path / "run"
+    with pytest.raises(UnsupportedSpaceError, match="the acktr lab does not train on images"):
+        train(get_lab("acktr"), load_impl("acktr", "solutions"), CAR, output_dir=str(out))
+    assert not out.exists()

@@ -23,7 +23,8 @@ from ..logger import EpochLogger
 from ..mpi import mpi_sum, num_procs, proc_id, sync_params
 from ..normalize import ObsNormalizer, RewardScaler, check_normalizable
 from ..numpy_policy import NumpyActorCritic, has_numpy_version
-from ..spaces import image_shape
+from ..spaces import UnsupportedSpaceError, image_shape
+from .lab import Lab
 
 
 def seed_everything(seed: int) -> None:
@@ -103,14 +104,13 @@ def epoch_layout(
     return per_env, n_steps or per_env
 
 
-def start_run(
-    config: dict, rollout_steps: int | None = None, critic_trains_torso: bool = False
-) -> Run:
+def start_run(config: dict, rollout_steps: int | None = None, lab: Lab | None = None) -> Run:
     """Seed, build the env, the actor-critic, the buffer and the logger from an algorithm's args.
 
-    ``config["wrappers"]`` is the env's preprocessing stack (:mod:`spinup_lite.pixels`),
-    and ``critic_trains_torso`` whether an image's CNN learns from the critic's loss too
-    (:class:`~spinup_lite.actor_critic.MLPActorCritic`).
+    ``config["wrappers"]`` is the env's preprocessing stack (:mod:`spinup_lite.pixels`).
+    ``lab`` (None: a lab with an optimiser per network) says whether it can train on the
+    env's spaces, checked before anything is written, and whether an image's CNN learns
+    from the critic's loss too (:meth:`Lab.one_loss`).
 
     The buffer holds one rollout: ``rollout_steps`` steps of each sub-env (A2C's
     n_steps), or by default the whole epoch's share of this process.
@@ -143,7 +143,14 @@ def start_run(
     obs_space, act_space = env.single_observation_space, env.single_action_space
     if config.get("dist") == "beta" and isinstance(act_space, spaces.Box):
         act_space = bounded_action_space(config["env_id"])
-    if config.get("norm_obs") and image_shape(obs_space) is not None:
+    if lab is not None:
+        try:
+            lab.check_spaces(obs_space, act_space, config.get("dist", "gaussian"))
+        except UnsupportedSpaceError:
+            env.close()
+            raise
+    images = image_shape(obs_space) is not None
+    if config.get("norm_obs") and images:
         # The CNN scales pixels to [0, 1] itself; a running mean and std of each pixel would
         # turn the frames into noise around 0, which a uint8 buffer can't even hold.
         if proc_id() == 0 and not config["quiet"]:
@@ -154,8 +161,8 @@ def start_run(
 
     ac_kwargs = {"hidden_sizes": list(config["hidden_sizes"]), "activation": config["activation"]}
     ac_kwargs.update({k: config[k] for k in ("init", "log_std", "dist") if k in config})
-    if image_shape(obs_space) is not None:
-        ac_kwargs["critic_trains_torso"] = critic_trains_torso
+    if images:
+        ac_kwargs["critic_trains_torso"] = lab is not None and lab.one_loss()
     ac = MLPActorCritic(
         obs_space, act_space, **{**ac_kwargs, "activation": ACTIVATIONS[config["activation"]]}
     )
@@ -165,7 +172,7 @@ def start_run(
     obs_shape = () if obs_space.shape is None else obs_space.shape
     buf = GAEBuffer(
         obs_shape, act_shape, rollout_steps * num_envs, config["gamma"], config["lam"], num_envs,
-        obs_dtype=obs_space.dtype if image_shape(obs_space) is not None else np.float32,
+        obs_dtype=obs_space.dtype if images else np.float32,
     )  # fmt: skip
 
     logger = EpochLogger(

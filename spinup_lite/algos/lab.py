@@ -31,6 +31,8 @@ from dataclasses import Field, asdict, dataclass, field, fields
 from types import SimpleNamespace
 from typing import TYPE_CHECKING
 
+from ..spaces import DISTRIBUTIONS, UnsupportedSpaceError, check_supported, image_shape
+
 if TYPE_CHECKING:
     import torch
 
@@ -100,7 +102,7 @@ class LoopSettings:
         "gaussian",
         "the policy's head for Box actions: a diagonal Gaussian (its samples clipped to the "
         "bounds by the env) or a Beta distribution scaled to the bounds",
-        choices=("gaussian", "beta"),
+        choices=DISTRIBUTIONS,
     )
 
     def __post_init__(self):
@@ -246,6 +248,25 @@ class Lab:
     # results/README.md compares this lab's reference with that lab's, under this note
     compare_with: str | None = None
     results_note: str = ""
+
+    def one_loss(self) -> bool:
+        """Whether one optimiser steps the whole actor-critic on one summed loss: then the
+        critic's part of it trains an image's shared CNN too."""
+        return any(net == "ac" for net, _, _ in self.optimizers.values())
+
+    def check_spaces(self, observation_space, action_space, dist: str) -> None:
+        """An :class:`~spinup_lite.spaces.UnsupportedSpaceError` where this lab can't train
+        on these spaces: an actor-critic that can't be built, or images for a lab without
+        ``images``."""
+        check_supported(observation_space, action_space, dist)
+        if not self.images and image_shape(observation_space) is not None:
+            from . import LABS  # the registry imports this module
+
+            raise UnsupportedSpaceError(
+                f"the {self.name} lab does not train on images (the observations are "
+                f"{observation_space}); the labs that do: "
+                + ", ".join(name for name, lab in LABS.items() if lab.images)
+            )
 
     def batch_of(self, buf) -> Callable[[], dict]:
         """The buffer's method that gives this lab's view of a rollout."""

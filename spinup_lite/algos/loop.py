@@ -85,10 +85,7 @@ def train(
         tensorboard=tensorboard,
         **{**settings, "hidden_sizes": list(settings["hidden_sizes"])},
     )
-    # One optimiser over the whole actor-critic steps one summed loss: the critic's part of
-    # it trains an image's shared CNN too.
-    one_loss = any(net == "ac" for net, _, _ in lab.optimizers.values())
-    run = start_run(config, rollout_steps=settings.get("n_steps"), critic_trains_torso=one_loss)
+    run = start_run(config, rollout_steps=settings.get("n_steps"), lab=lab)
     ctx = UpdateContext.build(lab, run.ac, run.logger, settings)
     batch = lab.batch_of(run.buf)
     updates = settings["epochs"] * run.rollouts_per_epoch
