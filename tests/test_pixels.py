@@ -221,13 +221,17 @@ def test_the_committed_carracing_report_is_what_its_runs_give():
     assert summaries, "results/carracing/runs holds no run"
     assert (OUT / "README.md").read_text() == report_text(summaries)
     assert max(s["frames"] for s in summaries) >= 500_000
-    assert list(OUT.glob("*.mp4")), "the trained policy's video"
-    # What README.md quotes of the longest run.
-    longest = max(summaries, key=lambda s: s["frames"])
-    readme = (ROOT / "README.md").read_text()
-    assert f"{longest['frames']:,} frames" in readme
-    assert f"**{longest['final_return']:.1f}**" in readme
-    assert f"took {longest['wall_minutes']:.0f} minutes" in readme
+    for s in summaries:
+        assert (OUT / f"{s['dist']}.mp4").is_file(), f"{s['dist']} run's video"
+    # What README.md quotes of each head's run (its lines joined: the words may wrap).
+    readme = " ".join((ROOT / "README.md").read_text().split())
+    for s in summaries:
+        assert f"{s['frames']:,} frames" in readme
+        assert f"`--dist {s['dist']}`, {s['wall_minutes']:.0f} minutes" in readme
+        assert f"**{s['final_return']:.1f}**" in readme
+    heads = {s["dist"]: s["final_return"] for s in summaries}
+    assert "the clipped Gaussian, the default, learns much faster" in readme
+    assert heads["gaussian"] > 2 * heads["beta"]
 
 
 def test_train_itself_refuses_images_for_a_lab_without_them_before_writing(tmp_path):
