@@ -137,7 +137,7 @@ def report_text(summaries: list[dict]) -> str:
             for s in summaries
         ),
         "",
-        "| head | frames | final return (last 5 epochs) | best epoch's return (at frames) "
+        f"| head | frames | final return (last {LAST} epochs) | best epoch's return (at frames) "
         "| wall time | processes |",
         "|---|---|---|---|---|---|",
     ]
@@ -153,7 +153,7 @@ def report_text(summaries: list[dict]) -> str:
         frames = summaries[0]["frames_axis"][epochs - 1]
         scores = ", ".join(
             f"{s['dist']} {np.nanmean(s['returns'][:epochs]):.1f} "
-            f"(its last 5 of them: {np.nanmean(s['returns'][epochs - LAST : epochs]):.1f})"
+            f"(its last {LAST} of them: {np.nanmean(s['returns'][epochs - LAST : epochs]):.1f})"
             for s in summaries
         )
         lines += [
@@ -166,7 +166,7 @@ def report_text(summaries: list[dict]) -> str:
         "A return is AverageEpRet, the mean over the epoch's finished episodes of the",
         "env's own reward: +1000/N for each of the track's N tiles visited, −0.1 a frame;",
         "a lap in 732 frames scores 926.8. The goal set for this benchmark is 500 within 1M",
-        "frames, as the mean of 5 consecutive epochs. Reached: "
+        f"frames, as the mean of {LAST} consecutive epochs. Reached: "
         + "; ".join(
             f"{s['dist']}, at most {s['best_mean']:.1f} "
             f"({'met' if s['best_mean'] >= GOAL else 'not met'})"
@@ -220,13 +220,17 @@ def report_part():
 # --- speed -------------------------------------------------------------------------------
 
 
+def vector_mode(num_envs: int) -> str:
+    """One env steps in this process; several step in a process each."""
+    return "sync" if num_envs == 1 else "async"
+
+
 def raw_rate(num_envs: int, steps: int) -> float:
     """Steps per second of the preprocessed env alone (async with several): random actions."""
     from benchmarks.vector import raw_vector_rate
     from spinup_lite.pixels import preprocessing
 
-    vector = "sync" if num_envs == 1 else "async"
-    return raw_vector_rate(ENV, num_envs, steps, vector, wrappers=preprocessing(ENV))
+    return raw_vector_rate(ENV, num_envs, steps, vector_mode(num_envs), wrappers=preprocessing(ENV))
 
 
 def collect_and_update(num_envs: int, steps: int) -> tuple[float, float]:
@@ -243,7 +247,7 @@ def collect_and_update(num_envs: int, steps: int) -> tuple[float, float]:
     settings = lab.resolve({"steps_per_epoch": steps, "num_minibatches": steps // 64})
     config = dict(
         settings, algo="ppo_mb", impl="solutions", env_id=ENV, activation="tanh", seed=0,
-        num_envs=num_envs, vector="sync" if num_envs == 1 else "async", output_dir=None,
+        num_envs=num_envs, vector=vector_mode(num_envs), output_dir=None,
         quiet=True, wrappers=preprocessing(ENV),
     )  # fmt: skip
     run = start_run(config, lab=lab)
