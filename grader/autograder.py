@@ -17,8 +17,8 @@ it seals the grader from the student's code before grading:
   one (``grader.limits.pid_namespaces``): when the worker is stopped, the
   kernel ends every process it started, however it left the worker's session,
   and the CPU time of all of them counts towards its limits;
-- once grading is done, every process the user still has is frozen, then
-  killed (``kill_user_processes``), so a "late writer" left behind by student
+- once grading is done, every process the user still has is killed, all at
+  once (``kill_user_processes``), so a "late writer" left behind by student
   code never gets to run, in a container that allows no namespace too.
 
 Not run as root (on a laptop, say), it grades as ``python -m grader`` does.
@@ -28,10 +28,10 @@ The labs and parts it grades are in ``autograder.json`` beside this tree.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import pwd
-import shutil
 import signal
 import subprocess
 import sys
@@ -44,7 +44,7 @@ from . import limits
 from .grade import DEFAULT_LABS, grade, write_reports
 from .limits import processes, running
 from .notebook import NOTEBOOKS
-from .sandbox import SANDBOX
+from .sandbox import SANDBOX, remove_tree
 
 SOURCE = Path(__file__).resolve().parents[1]
 STUDENT = "spinup-student"
@@ -55,6 +55,10 @@ SECRETS = (
     *(f"grader/data/{lab}.json" for lab in NOTEBOOKS),
 )
 CONFIG = SOURCE / "autograder.json"
+GRADESCOPE_TIMEOUT_S = 600  # Gradescope's default "Autograder timeout"
+# The share of it the grading may use (540 s of 600): the rest is for the container's start
+# and the report.
+DEADLINE_SHARE = 0.9
 
 
 def ensure_user(name: str = STUDENT) -> pwd.struct_passwd:
@@ -89,8 +93,12 @@ def seal(source: Path, results: Path) -> None:
 
 
 def give_to(folder: Path, account: pwd.struct_passwd) -> None:
-    for path in [folder, *folder.rglob("*")]:
-        os.chown(path, account.pw_uid, account.pw_gid, follow_symlinks=False)
+    """Make ``folder`` and all in it ``account``'s (links themselves, never what they point
+    to; ``chown -R`` walks a tree of any depth)."""
+    subprocess.run(
+        ["chown", "-R", "-h", f"{account.pw_uid}:{account.pw_gid}", "--", str(folder)],
+        check=True,
+    )
 
 
 def user_processes(uid: int) -> set[int]:
@@ -99,39 +107,57 @@ def user_processes(uid: int) -> set[int]:
     return {pid for pid, owner, fields in processes() if owner == uid and running(pid, fields[0])}
 
 
-def _signal_all(pids, sig) -> None:
-    for pid in pids:
+def _kill_all_at_once(uid: int) -> None:
+    """SIGKILL every process of ``uid`` at once: ``kill(-1, SIGKILL)`` from a child of ours that
+    has become ``uid``, which signals every process that uid may signal but the child itself.
+
+    The kernel walks its process list for it under the lock that fork takes to add a child,
+    and a fork with a SIGKILL pending fails: a process that forks meanwhile is on the list
+    already, or its child is never born. Signals sent pid by pid from a walk of /proc never
+    catch the newest child of a watcher that forks again before the walk ends. A child killed
+    before it could signal (student code may signal what runs as its user) is retried by the
+    caller; one that cannot become ``uid`` raises, and never signals anything."""
+    if uid == 0:
+        raise ValueError("kill(-1) as root would kill every process of the machine")
+    child = os.fork()
+    if child == 0:  # only syscalls here, then _exit, whatever happens
+        code = 1
         try:
-            os.kill(pid, sig)
-        except OSError:
-            continue
+            os.setresuid(uid, uid, uid)
+            if os.getresuid() == (uid, uid, uid):
+                code = 0
+                os.kill(-1, signal.SIGKILL)
+        except ProcessLookupError:  # no process it may signal
+            pass
+        except BaseException:
+            code = 1
+        os._exit(code)
+    _, status = os.waitpid(child, 0)
+    if os.WIFEXITED(status) and os.WEXITSTATUS(status) != 0:
+        raise RuntimeError(f"could not become uid {uid} to kill its processes")
 
 
-def kill_user_processes(uid: int, rounds: int = 100) -> int:
+def kill_user_processes(uid: int, timeout_s: float = 60.0) -> int:
     """Kill every process of ``uid``, and make sure none is left; how many there were.
 
     Killing them one by one can be outrun: a watcher that forks as soon as a sibling dies
-    replaces it. So first freeze them: SIGSTOP every process of the user, again and again,
-    until a pass finds none that was not stopped already (a stopped process cannot fork);
-    then SIGKILL them all at once, and check that the user has no process left. Raises
-    RuntimeError if one survives ``rounds`` tries.
+    replaces it, and so is stopping them one by one with SIGSTOP (a process that is forking
+    when its SIGSTOP comes has a child that runs on). So they are all killed at once
+    (:func:`_kill_all_at_once`), again until a walk of /proc finds none still running, which
+    is at once unless the kernel is still tearing one down. Raises RuntimeError if one still
+    runs after ``timeout_s`` (one the kernel cannot kill: a wait on a dead network file system).
     """
-    seen: set[int] = set()
-    for _ in range(rounds):
-        frozen: set[int] = set()
-        while True:
-            found = user_processes(uid) - frozen
-            if not found:
-                break
-            _signal_all(found, signal.SIGSTOP)
-            frozen |= found
-        seen |= frozen
-        _signal_all(frozen, signal.SIGKILL)
-        for _ in range(50):  # SIGKILL is not instant: give the kernel a moment to reap
-            if not user_processes(uid):
-                return len(seen)
-            time.sleep(0.01)
-    raise RuntimeError(f"processes of uid {uid} survived being killed: {user_processes(uid)}")
+    seen = user_processes(uid)
+    deadline = time.monotonic() + timeout_s
+    while True:
+        _kill_all_at_once(uid)
+        alive = user_processes(uid)
+        if not alive:
+            return len(seen)
+        seen |= alive
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"processes of uid {uid} survived being killed: {sorted(alive)}")
+        time.sleep(0.01)
 
 
 def check_imports_are_sealed(uid: int) -> None:
@@ -149,12 +175,31 @@ def check_imports_are_sealed(uid: int) -> None:
         raise RuntimeError(f"{found} can be changed by the student's user")
 
 
+LAB_FOLDER_DEPTH = 8  # how deep in the upload the lab files are looked for
+
+
 def lab_folder(submission: Path, labs) -> Path:
-    """The folder holding the lab files (students upload a folder of them, or one above)."""
-    for lab in labs:
-        found = sorted(p for p in submission.rglob(f"{lab}.py") if "__MACOSX" not in p.parts)
-        if found:
-            return found[0].parent
+    """The folder holding the lab files (students upload a folder of them, or one above,
+    at most ``LAB_FOLDER_DEPTH`` folders down): the shallowest folder holding the first of
+    ``labs`` found. It never follows a link, and a tree thousands deep costs no more than
+    its first levels."""
+    level = [submission]
+    for _ in range(LAB_FOLDER_DEPTH + 1):
+        for lab in labs:
+            found = sorted(
+                d for d in level if os.path.isfile(d / f"{lab}.py") and not os.path.islink(d)
+            )
+            if found:
+                return found[0]
+        below = []
+        for d in level:
+            with contextlib.suppress(OSError):
+                below += [
+                    Path(e.path)
+                    for e in os.scandir(d)
+                    if e.is_dir(follow_symlinks=False) and e.name != "__MACOSX"
+                ]
+        level = below
     return submission
 
 
@@ -191,15 +236,53 @@ def main(argv=None) -> int:
         return 0
 
 
+UNSEALED = "unsealed: the student's code can read this machine's files"
+
+
+def how_sealed(sealed: bool) -> str:
+    """One line on how student code ran, for the log and above the checks in results.json."""
+    if not sealed:
+        return f"Graded {UNSEALED} (the autograder was not run as root)."
+    if SANDBOX.hide and not limits.pid_namespaces():
+        return f"Graded {UNSEALED}: the folders to hide need namespaces, which it has not."
+    processes = (
+        "each worker in a pid namespace of its own"
+        if limits.pid_namespaces()
+        else "in no pid namespace (this machine allows none): the user's processes are "
+        "killed when grading ends"
+    )
+    memory = (
+        "each worker's memory limited by a cgroup of its own"
+        if limits.memory_cgroups()
+        else "each process's memory capped (no memory cgroup could be made here)"
+    )
+    return f"Student code ran as {SANDBOX.user}, sealed from the grader: {processes}; {memory}."
+
+
+def deadline_s(config: dict) -> float:
+    """How long the grading may take, from the autograder's start: a margin below
+    Gradescope's limit (``time_limit_s`` in autograder.json: its "Autograder timeout"),
+    left for writing the report and for the container's own start."""
+    limit = float(config.get("time_limit_s", GRADESCOPE_TIMEOUT_S))
+    return DEADLINE_SHARE * limit
+
+
 def grade_submission(root: Path, results: Path) -> int:
     """Grade ROOT/submission into ``results``/results.json; sealed when run as root."""
+    started = time.monotonic()
     config = json.loads(CONFIG.read_text()) if CONFIG.is_file() else {}
     labs = config.get("labs", list(DEFAULT_LABS))
+    deadline = started + deadline_s(config)
     sealed = os.geteuid() == 0
-    with tempfile.TemporaryDirectory(prefix="autograder_") as tmp:
+    tmp = tempfile.mkdtemp(prefix="autograder_")
+    out = str(results / "results.json")
+    try:
         submission = Path(tmp) / "submission"
         # Links stay links: following one, as root, could copy the answers into the submission.
-        shutil.copytree(root / "submission", submission, symlinks=True)
+        # cp copies a tree of any depth, where copytree recurses until Python's stack ends.
+        subprocess.run(
+            ["cp", "-R", "-P", "--", str(root / "submission"), str(submission)], check=True
+        )
         if sealed:
             account = ensure_user(config.get("user", STUDENT))
             seal(SOURCE, results)
@@ -208,31 +291,43 @@ def grade_submission(root: Path, results: Path) -> int:
             give_to(Path(tmp), account)
             check_imports_are_sealed(account.pw_uid)
             SANDBOX.user, SANDBOX.home = account.pw_name, str(home)
-            print(
-                "Student code runs as "
-                + account.pw_name
-                + (
-                    ", each worker in a pid namespace of its own."
-                    if limits.pid_namespaces()
-                    else "; this machine allows no pid namespace, so the user's processes are "
-                    "frozen and killed when grading ends."
-                ),
-                flush=True,
-            )
+            # What the gradebook asks to hide when it runs this from a repository.
+            SANDBOX.hide = tuple(filter(None, os.environ.get(limits.HIDE_ENV, "").split(":")))
         else:
             results.mkdir(parents=True, exist_ok=True)
+        note = how_sealed(sealed)
+        print(note, flush=True)
+        parts: list = []  # the last report written, after each part
+
+        def on_part(part) -> None:
+            parts[:] = [part]
+            write_reports(part, out, note)
+
         try:
             graded = grade(
                 lab_folder(submission, labs),
                 labs,
                 config.get("only"),
                 say=lambda line: print(line, flush=True),
+                deadline=deadline,
+                on_part=on_part,
+            )
+        except Exception as exc:
+            if not parts:
+                raise
+            traceback.print_exc()  # for the instructor; the student keeps the parts graded
+            graded = parts[0]
+            note += (
+                f" The grading stopped early ({type(exc).__name__}): the checks marked not "
+                "graded were not run; tell your instructor."
             )
         finally:
             if sealed:
                 kill_user_processes(account.pw_uid)
-    write_reports(graded, str(results / "results.json"))
-    print(f"Wrote {results / 'results.json'}")
+        write_reports(graded, out, note)
+        print(f"Wrote {out} ({time.monotonic() - started:.0f} s)")
+    finally:  # after the report: what student code left in tmp cannot stop it
+        remove_tree(tmp)
     return 0
 
 

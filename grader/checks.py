@@ -54,6 +54,8 @@ def value_hint(got, want, n) -> str:
 class Result:
     passed: bool
     message: str
+    # The checks whose failure failed this one (its ``requires``): it passed on its own.
+    blocked_by: tuple[str, ...] = ()
 
 
 @dataclass
@@ -65,6 +67,9 @@ class Check:
     tasks: list[str]
     verifies: str
     judge: object = field(repr=False)  # (student outputs, expected outputs, check) -> Result
+    # Checks that must pass too for this one to earn its points: what it sees (a learning
+    # curve, a batch left unchanged) is worth something only where the algorithm is there.
+    requires: tuple[str, ...] = ()
 
 
 def passes(check: Check, results: dict, expected: dict) -> bool:
@@ -429,8 +434,10 @@ def shared_checks(
             points["data"],
             V,
             list(all_tasks),
-            "no student function modifies data in place",
+            "no student function modifies data in place (counted once the update is right: "
+            f"{lab}/update/parameters)",
             judge_data_unchanged,
+            requires=(f"{lab}/update/parameters",),
         ),
         Check(
             f"{lab}/update/parameters",

@@ -31,8 +31,10 @@ from spinup_lite.algos import LABS, get_lab
 
 from . import evaluate, limits
 from .checks import Check
+from .forms import clean_text
 from .sandbox import (
     MAX_OUTPUT_BYTES,
+    OUT_OF_TIME,
     SANDBOX,
     log_tail,
     read_worker_file,
@@ -142,6 +144,14 @@ def check_name(lab: str, env_id: str) -> str:
     return f"{lab}/curve/{env_id}"
 
 
+def update_check(lab: str) -> str:
+    """The numbers check a lab's curves count on: its update on frozen batches. A curve
+    earns points only for a policy that the student's update, doing the algorithm's
+    step, trained: weights written by hand, or a policy that ignores its input, learn on
+    no frozen batch."""
+    return f"{lab}/update/parameters"
+
+
 CURVE_CHECKS = [
     Check(
         check_name(lab, env_id),
@@ -150,8 +160,10 @@ CURVE_CHECKS = [
         "visible",
         [],
         f"learns {env_id} about as fast as the reference ({settings(lab, env_id)['epochs']} "
-        f"epochs, seeds {', '.join(map(str, SEEDS))}; the grader plays the saved policies)",
+        f"epochs, seeds {', '.join(map(str, SEEDS))}; the grader plays the saved policies; "
+        f"counted once {update_check(lab)} passes)",
         judge=None,
+        requires=(update_check(lab),),
     )
     for lab in LABS
     for env_id in lab_envs(lab)
@@ -182,7 +194,7 @@ def make_job(lab, path, env_id, seed, output_dir=None) -> dict:
 
 
 def train_all(
-    jobs: list[dict], procs: int | None = None, progress=None, proven_hangs=()
+    jobs: list[dict], procs: int | None = None, progress=None, proven_hangs=(), deadline=None
 ) -> list[dict]:
     """Run every job, ``procs`` processes at a time; one result per job, in order, whatever
     happens.
@@ -202,18 +214,30 @@ def train_all(
     The group's runs on other envs still run, unless the slowness is proven to be
     the student's code: the group is in ``proven_hangs`` (its numbers checks
     found a function that hung), or the run stalled (its CPU time stopped
-    growing: a sleep, or a blocking read).
+    growing: a sleep, or a blocking read). At ``deadline`` (``time.monotonic()``)
+    every run still going is stopped, and it and those not started fail as
+    ``OUT_OF_TIME``.
     """
     procs = procs or SANDBOX.pool()
     results: list[dict | None] = [None] * len(jobs)
     running: list[_Worker] = []
     with workspace("grader_curves_") as folder:
         try:
-            _run_pool(jobs, procs, progress, folder, results, batches(jobs), running, proven_hangs)
+            _run_pool(
+                jobs,
+                procs,
+                progress,
+                folder,
+                results,
+                batches(jobs),
+                running,
+                proven_hangs,
+                deadline,
+            )
         finally:  # Ctrl-C, or any error here: no training run outlives the grader
             for worker in running:
                 stop(worker.proc)
-    return results
+    return [r or {"error": OUT_OF_TIME, "skipped": True} for r in results]
 
 
 def batches(jobs: list[dict]) -> list[list[int]]:
@@ -228,7 +252,7 @@ def batches(jobs: list[dict]) -> list[list[int]]:
     return out
 
 
-def _run_pool(jobs, procs, progress, tmp, results, pending, running, proven_hangs) -> None:
+def _run_pool(jobs, procs, progress, tmp, results, pending, running, proven_hangs, deadline):
     skip: dict = {}  # group or (group, env) -> why its runs that have not started are skipped
 
     def why_skipped(i):
@@ -251,6 +275,8 @@ def _run_pool(jobs, procs, progress, tmp, results, pending, running, proven_hang
             progress(jobs[i], result)
 
     while pending or running:
+        if deadline is not None and time.monotonic() > deadline:
+            return  # train_all stops what runs, and fails what has no result
         while pending and len(running) < procs:
             todo = []
             for i in pending.pop(0):
@@ -385,21 +411,36 @@ def reference_cpu(job: dict) -> str:
     return f"; the reference uses about {median['median']:.0f} here"
 
 
+MAX_RESULT_BYTES = 100_000  # a run's result: one number per epoch, or an error's text
+
+
 def _result(job: dict, result_file: Path) -> dict:
+    """What the training process wrote for ``job``, rebuilt from its expected form: the
+    student's code ran in that process, so the file may hold anything (a gigabyte, a
+    structure nested to exhaust the parser, text that is not UTF-8)."""
     where = f"{job['env_id']}, seed {job['seed']}"
     try:
-        out = json.loads(read_worker_file(result_file))
-    except (OSError, ValueError):
+        data = read_worker_file(result_file, limit=MAX_RESULT_BYTES)
+        if len(data) > MAX_RESULT_BYTES:
+            return {"error": f"{where}: the training process wrote an oversized result"}
+        out = json.loads(data)
+    except (OSError, ValueError, RecursionError, MemoryError):
         return {"error": f"{where}: the training process wrote an unreadable result"}
     if not isinstance(out, dict):
         return {"error": f"{where}: the training process returned no learning curve"}
     if "error" in out:
-        return {"error": f"{where}: {out['error']}"}
+        return {"error": f"{where}: {clean_text(out['error'])}"}
+    returns, seconds = out.get("returns"), out.get("seconds")
+    number = (int, float)
     if not (
-        isinstance(out.get("returns"), list) and len(out["returns"]) == job["settings"]["epochs"]
+        isinstance(returns, list)
+        and len(returns) == job["settings"]["epochs"]
+        and all(isinstance(r, number) and not isinstance(r, bool) for r in returns)
+        and isinstance(seconds, number)
+        and not isinstance(seconds, bool)
     ):
         return {"error": f"{where}: the training process returned no learning curve"}
-    return out
+    return {"returns": [float(r) for r in returns], "seconds": float(seconds)}
 
 
 def _evaluated(job: dict, result: dict) -> dict:
@@ -494,14 +535,15 @@ def judge(lab: str, env_id: str, runs: list[dict], band: dict):
 
 
 def grade_curves(
-    folder: Path, labs, envs=None, progress=None, proven_hangs=()
+    folder: Path, labs, envs=None, progress=None, proven_hangs=(), deadline=None
 ) -> dict[str, tuple[bool, str]]:
     """``{check name: (passed, message)}`` for the curve checks of ``labs`` on ``envs`` (None:
     each lab's own, ``lab_envs``; else those of them that grade the lab).
 
     ``progress(job, result)``, if given, is called as each training run ends;
     ``proven_hangs`` are the labs whose numbers checks found a function that hung (a
-    run of theirs that passes its CPU limit then skips the lab's other envs).
+    run of theirs that passes its CPU limit then skips the lab's other envs);
+    ``deadline`` is :func:`train_all`'s.
     """
     bands = load_bands(labs)
     verdicts, jobs = {}, []
@@ -519,7 +561,8 @@ def grade_curves(
                 jobs += [dict(make_job(lab, path, env_id, seed), batch=batch) for seed in SEEDS]
     jobs = order_for_grading(jobs)
     by_check: dict[str, list[dict]] = {}
-    for job, result in zip(jobs, train_all(jobs, progress=progress, proven_hangs=proven_hangs)):
+    ran = train_all(jobs, progress=progress, proven_hangs=proven_hangs, deadline=deadline)
+    for job, result in zip(jobs, ran):
         by_check.setdefault(check_name(job["lab"], job["env_id"]), []).append(result)
     for name, runs in by_check.items():
         lab, _, env_id = name.split("/")

@@ -4,20 +4,23 @@ from __future__ import annotations
 
 import json
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 from spinup_lite.algos import LABS as REGISTERED
 
 from .checks import Check, Result, passes
-from .curves import CURVE_CHECKS, SEEDS, grade_curves, lab_envs
+from .curves import CURVE_CHECKS, SEEDS, check_name, grade_curves, lab_envs
+from .forms import MalformedError, clean_text, conform_results
 from .labs import CHECKS, TASKS
 from .notebook import NOTEBOOK_CHECKS, NOTEBOOKS, grade_notebook
-from .sandbox import run_many
+from .sandbox import OUT_OF_TIME, run_many
 
 DATA = Path(__file__).resolve().parent / "data"  # from python -m grader.make_expected
 EXPECTED = DATA / "expected.json"
 MISTAKES = DATA / "mistakes.json"  # the self-test's mutants' outputs, for the feedback
+FORMS = DATA / "forms.json"  # the structure of the reference's outputs, no values (forms.py)
 # Present in the student handout (python -m grader.package): it has the visible checks only.
 HANDOUT = DATA / "handout.json"
 LABS = tuple(REGISTERED)  # every registered lab, in registration order
@@ -41,11 +44,15 @@ def gradable(check: Check) -> bool:
     return check.visibility == "visible" or not HANDOUT.is_file()
 
 
-def grade_numbers(folder: Path, labs, hung: dict | None = None) -> list[Graded]:
+def grade_numbers(
+    folder: Path, labs, hung: dict | None = None, deadline: float | None = None
+) -> list[Graded]:
     """The numbers checks of ``labs``, each lab's tasks in a worker of its own, side by side;
-    ``hung``, if given, receives ``{lab: {function: why}}`` for the functions that hung."""
+    ``hung``, if given, receives ``{lab: {function: why}}`` for the functions that hung. At
+    ``deadline`` the workers are stopped and their tasks not yet run fail."""
     expected = json.loads(EXPECTED.read_text())
     mistakes = json.loads(MISTAKES.read_text())
+    forms = json.loads(FORMS.read_text())
     graded, jobs = [], []
     for lab in labs:
         checks = [c for c in CHECKS if c.lab == lab and gradable(c)]
@@ -56,20 +63,28 @@ def grade_numbers(folder: Path, labs, hung: dict | None = None) -> list[Graded]:
             continue
         needed = {tid for c in checks for tid in c.tasks}
         jobs.append((lab, checks, [t for tid, t in TASKS[lab].items() if tid in needed], path))
-    outputs = run_many([(lab, str(path), tasks) for lab, _, tasks, path in jobs], hung=hung)
+    outputs = run_many(
+        [(lab, str(path), tasks) for lab, _, tasks, path in jobs], hung=hung, deadline=deadline
+    )
     for (lab, checks, _, _), results in zip(jobs, outputs):
+        results = conform_results(results, forms[lab])
         graded += judge_numbers(lab, checks, results, expected[lab], mistakes.get(lab, {}))
     return graded
 
 
 def judge_numbers(lab: str, checks, results: dict, expected: dict, mistakes: dict) -> list[Graded]:
-    """``checks`` of ``lab`` judged on a worker's ``results`` (``run_many``'s, per task)."""
+    """``checks`` of ``lab`` judged on a worker's ``results`` (``run_many``'s, per task, each
+    rebuilt to the reference's form by ``forms.conform_results``)."""
     graded = []
     for check in checks:
         try:
             result = check.judge(results, expected, check)
+        except MalformedError as exc:  # a part of the outputs not of the reference's form
+            result = Result(False, str(exc))
+        except KeyError as exc:
+            result = Result(False, f"your outputs hold no {exc}")
         except Exception as exc:  # noqa: BLE001 - a malformed output must not stop grading
-            result = Result(False, f"could not read your outputs ({type(exc).__name__}: {exc})")
+            result = Result(False, f"could not read your outputs ({type(exc).__name__})")
         if not result.passed and check.visibility == "visible":
             result.message += name_the_mistake(check, results, mistakes)
         graded.append(Graded(check, result))
@@ -103,27 +118,53 @@ def name_the_mistake(check: Check, results: dict, mistakes: dict) -> str:
     )
 
 
+NOT_YET = "not graded: the grading stopped before this check"
+
+
 def grade(
-    folder, labs=DEFAULT_LABS, only: str | None = None, envs=None, progress=None, say=None
+    folder,
+    labs=DEFAULT_LABS,
+    only: str | None = None,
+    envs=None,
+    progress=None,
+    say=None,
+    deadline: float | None = None,
+    on_part=None,
 ) -> list[Graded]:
     """Grade the submission folder ``folder`` (holding <lab>.py files, or notebooks).
 
     ``only`` is None (everything), ``"numbers"`` or ``"curves"``; ``envs``
     limits the curve checks to some envs (None: each lab's own), ``progress(job, result)`` hears of
     each training run as it ends, and ``say(line)`` of each part as it starts.
-    Each lab's numbers checks come first, then its curve checks.
+    Each lab's numbers checks come first, then its curve checks, lab by lab.
+
+    ``deadline`` (a ``time.monotonic()`` value) bounds the whole grading: what is still
+    running then is stopped, and every check not graded by then fails as
+    ``OUT_OF_TIME``. ``on_part(graded)``, if given, hears the whole report after each
+    part (the numbers, then each lab's curves), the checks still to come failed as
+    ``NOT_YET``, so that a grading killed at any moment has left a report behind.
     """
     say = say or (lambda line: None)
     # Workers run from the repo root: a path relative to here would not be found there.
     folder = Path(folder).resolve()
     code_labs = [lab for lab in labs if lab in LABS]
-    graded = []
+    plan = planned(labs, code_labs, only, envs)
+    done: dict[str, Graded] = {}
     hung: dict = {}  # lab -> its functions that hung in the numbers checks
-    if only in (None, "numbers"):
+
+    def report(pending: str) -> list[Graded]:
+        out = [done.get(c.name) or Graded(c, Result(False, pending)) for c in plan]
+        return sorted(with_requirements(out), key=lambda g: labs.index(g.check.lab))
+
+    def part_done(graded) -> None:
+        done.update({g.check.name: g for g in graded})
+        if on_part:
+            on_part(report(NOT_YET))
+
+    if only in (None, "numbers") and code_labs:
         n = sum(c.lab in code_labs for c in CHECKS if gradable(c))
-        if code_labs:
-            say(f"{', '.join(code_labs)}: {n} numbers checks on frozen batches (seconds)")
-            graded += grade_numbers(folder, code_labs, hung)
+        say(f"{', '.join(code_labs)}: {n} numbers checks on frozen batches (seconds)")
+        part_done(grade_numbers(folder, code_labs, hung, deadline))
     if only in (None, "curves") and code_labs:
         checks = [(lab, e) for lab in code_labs for e in lab_envs(lab, envs)]
         say(
@@ -131,8 +172,15 @@ def grade(
             f"{', '.join(code_labs)} on {len({e for _, e in checks})} env(s), each line below "
             "as one ends (a few minutes)"
         )
-        verdicts = grade_curves(folder, code_labs, envs, progress, proven_hangs=set(hung))
-        graded += [Graded(c, Result(*verdicts[c.name])) for c in CURVE_CHECKS if c.name in verdicts]
+        for lab in code_labs:  # lab by lab, so that each lab's curves are reported once done
+            if deadline is not None and time.monotonic() > deadline:
+                break
+            verdicts = grade_curves(
+                folder, [lab], envs, progress, proven_hangs=set(hung), deadline=deadline
+            )
+            part_done(
+                Graded(c, Result(*verdicts[c.name])) for c in CURVE_CHECKS if c.name in verdicts
+            )
     if only in (None, "numbers"):
         for notebook in [NOTEBOOKS[lab] for lab in labs if lab in NOTEBOOKS]:
             if HANDOUT.is_file():
@@ -140,9 +188,56 @@ def grade(
                     f"{notebook.title} is graded by the autograder, which alone holds its "
                     "answers; the notebook's own check cells check each answer's form"
                 )
+            if deadline is not None and time.monotonic() > deadline:
+                break
             verdicts = grade_notebook(notebook, folder)
-            graded += [Graded(c, Result(*verdicts[c.name])) for c in notebook.checks]
-    return sorted(graded, key=lambda g: labs.index(g.check.lab))
+            part_done(Graded(c, Result(*verdicts[c.name])) for c in notebook.checks)
+    return report(OUT_OF_TIME)
+
+
+def with_requirements(graded: list[Graded]) -> list[Graded]:
+    """``graded``, each check that passed but whose ``requires`` did not failed, saying so.
+    A requirement not graded in this run (a hidden check in the student handout,
+    ``--only curves``) leaves the check's verdict as it is, with a word on it."""
+    by_name = {g.check.name: g for g in graded}
+    out = []
+    for g in graded:
+        failed = [n for n in g.check.requires if n in by_name and not by_name[n].result.passed]
+        unseen = [n for n in g.check.requires if n not in by_name]
+        if g.result.passed and failed:
+            g = Graded(
+                g.check,
+                Result(
+                    False,
+                    f"{g.result.message}. It counts only once {' and '.join(failed)} passes, "
+                    "and that check failed: fix it first",
+                    blocked_by=tuple(failed),
+                ),
+            )
+        elif g.result.passed and unseen:
+            g = Graded(
+                g.check,
+                Result(
+                    True,
+                    f"{g.result.message} (the autograder counts it only once "
+                    f"{' and '.join(unseen)} passes too)",
+                ),
+            )
+        out.append(g)
+    return out
+
+
+def planned(labs, code_labs, only: str | None, envs) -> list[Check]:
+    """The checks :func:`grade` grades, in its order."""
+    plan: list[Check] = []
+    if only in (None, "numbers"):
+        plan += [c for c in CHECKS if c.lab in code_labs and gradable(c)]
+    if only in (None, "curves"):
+        curves = {check_name(lab, e) for lab in code_labs for e in lab_envs(lab, envs)}
+        plan += [c for c in CURVE_CHECKS if c.name in curves]
+    if only in (None, "numbers"):
+        plan += [c for lab in labs if lab in NOTEBOOKS for c in NOTEBOOKS[lab].checks]
+    return plan
 
 
 def public_message(g: Graded) -> str:
@@ -153,20 +248,29 @@ def public_message(g: Graded) -> str:
     return f"failed: {g.result.message}"
 
 
-def gradescope_json(graded: list[Graded]) -> dict:
-    """Gradescope's results.json: a total and one entry per check."""
+MAX_CHECK_OUTPUT = 4000  # characters of one check's output: results.json stays under 1 MB
+
+
+def gradescope_json(graded: list[Graded], note: str | None = None) -> dict:
+    """Gradescope's results.json: a total and one entry per check (and ``note``, if given,
+    as the output above them). Every text is valid UTF-8, and bounded."""
     tests = [
         {
             "name": g.check.name,
             "score": g.score,
             "max_score": g.check.points,
             "status": "passed" if g.result.passed else "failed",
-            "output": public_message(g) + f"\nChecks: {g.check.verifies}.",
+            "output": clean_text(
+                public_message(g) + f"\nChecks: {g.check.verifies}.", MAX_CHECK_OUTPUT
+            ),
             "visibility": "visible",  # hidden checks show their name and score, never the details
         }
         for g in graded
     ]
-    return {"score": sum(g.score for g in graded), "tests": tests}
+    out = {"score": sum(g.score for g in graded), "tests": tests}
+    if note:
+        out["output"] = clean_text(note, MAX_CHECK_OUTPUT)
+    return out
 
 
 def summary(graded: list[Graded]) -> dict:
@@ -229,8 +333,15 @@ def left_out(lab: str, graded_names: set) -> str:
     return "; ".join(parts)
 
 
-def write_reports(graded: list[Graded], out: str) -> None:
+def write_reports(graded: list[Graded], out: str, note: str | None = None) -> None:
+    """results.json (Gradescope's) and its summary at ``out``, each replaced whole: a reader,
+    or a grading killed while writing, sees the old report or the new one."""
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
-    Path(out).write_text(json.dumps(gradescope_json(graded), indent=2) + "\n")
     summary_path = Path(out).with_name(Path(out).stem + "_summary.json")
-    summary_path.write_text(json.dumps(summary(graded), indent=2) + "\n")
+    for path, report in (
+        (Path(out), gradescope_json(graded, note)),
+        (summary_path, summary(graded)),
+    ):
+        partial = path.with_name(path.name + ".part")
+        partial.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+        os.replace(partial, path)

@@ -24,39 +24,112 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import os
+import shutil
+import subprocess
 import sys
 import tempfile
 import time
 import traceback
+import zipfile
 from pathlib import Path
 
+from . import limits
 from .__main__ import add_sandbox_flags, configure_sandbox, submission_folder
-from .grade import DEFAULT_LABS, LABS, grade, summary, write_reports
+from .autograder import STUDENT, UNSEALED
+from .grade import DEFAULT_LABS, LABS, grade, write_reports
+from .sandbox import ROOT, remove_tree
+
+UNLIMITED_S = 24 * 3600  # a gradebook's deadline: none that a grading would reach
 
 
 def grade_one(entry: str, out: str, labs: list[str], only: str | None, sandbox: dict) -> dict:
     """Grade one submission into ``out/<name>/``; ``{"name", "summary"}`` or ``{"name", "error"}``.
 
-    Runs in whichever process the pool gives it, so it sets the sandbox itself.
+    Runs in whichever process the pool gives it, so it sets the sandbox itself. As root it
+    grades sealed (:func:`grade_sealed`); otherwise here, and the report says it is unsealed.
     """
     name = Path(entry).stem
     try:
         configure_sandbox(argparse.Namespace(**sandbox))
-        with tempfile.TemporaryDirectory() as tmp:
-            graded = grade(submission_folder(Path(entry), tmp), labs, only=only)
-        folder = Path(out) / name
         staging = Path(out) / f".{name}.partial"
-        write_reports(graded, str(staging / "results.json"))
+        with tempfile.TemporaryDirectory() as tmp:
+            folder = submission_folder(Path(entry), tmp)
+            if os.geteuid() == 0:
+                grade_sealed(folder, labs, only, Path(entry).parent, Path(out), staging)
+            else:
+                graded = grade(folder, labs, only=only)
+                write_reports(graded, str(staging / "results.json"), f"Graded {UNSEALED}.")
+        folder = Path(out) / name
         folder.mkdir(parents=True, exist_ok=True)
         os.replace(staging / "results_summary.json", folder / "results_summary.json")
         os.replace(staging / "results.json", folder / "results.json")  # last: it means "done"
         staging.rmdir()
-        return {"name": name, "summary": summary(graded)}
+        return {"name": name, "summary": json.loads((folder / "results_summary.json").read_text())}
     except Exception as exc:  # noqa: BLE001 - one submission must never stop the others
         tail = traceback.format_exc(limit=2).strip().splitlines()[-1]
         return {"name": name, "error": f"{type(exc).__name__}: {exc} ({tail})"}
+
+
+def hidden(submissions: Path, out: Path) -> list[str]:
+    """What a student's process must not see while a class is graded on this machine: every
+    folder of this repository but the interpreter's (its solutions, answers and history, the
+    archives built from them), the other submissions and their reports."""
+    interpreter = Path(sys.prefix).resolve()
+    keep = {p for p in [interpreter, *interpreter.parents]}
+    folders = [p for p in ROOT.iterdir() if p.is_dir() and not p.is_symlink() and p not in keep]
+    return [str(p) for p in [*folders, submissions.resolve(), out.resolve()]]
+
+
+@functools.cache
+def sealed_source(labs: tuple[str, ...], only: str | None) -> Path:
+    """The autograder, unpacked from the archive ``grader.package`` builds (no solutions, no
+    self-test), in a folder of root's outside the repository: what sealed gradings run.
+    Each process (an MPI rank) has its own, and its own student user, so that two gradings
+    side by side can neither read nor stop each other's processes."""
+    from spinup_lite.mpi import proc_id
+
+    from .package import build_autograder
+
+    folder = Path(tempfile.mkdtemp(prefix="gradebook_source_"))
+    folder.chmod(0o755)
+    archive = folder / "autograder.zip"
+    build_autograder(archive, labs, only, time_limit_s=UNLIMITED_S)
+    with zipfile.ZipFile(archive) as z:
+        z.extractall(folder / "source")
+    archive.unlink()
+    config = folder / "source" / "autograder.json"
+    user = STUDENT if proc_id() == 0 else f"{STUDENT}-{proc_id()}"
+    config.write_text(json.dumps({**json.loads(config.read_text()), "user": user}))
+    return folder / "source"
+
+
+def grade_sealed(folder: Path, labs, only, submissions: Path, out: Path, staging: Path) -> None:
+    """Grade the lab files in ``folder`` as Gradescope would: the autograder from
+    :func:`sealed_source`, run as root on a copy, student code as an unprivileged user in
+    namespaces where the repository's folders and the other submissions are empty
+    (:func:`hidden`); its results.json and summary go to ``staging``."""
+    source = sealed_source(tuple(labs), only)
+    root = Path(tempfile.mkdtemp(prefix="gradebook_"))
+    try:
+        subprocess.run(["cp", "-R", "-P", "--", str(folder), str(root / "submission")], check=True)
+        env = dict(os.environ, PYTHONPATH=str(source))
+        env[limits.HIDE_ENV] = ":".join(hidden(submissions, out))
+        subprocess.run(
+            [sys.executable, "-m", "grader.autograder", "--root", str(root)],
+            cwd=source,
+            env=env,
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            check=True,
+        )
+        staging.mkdir(parents=True, exist_ok=True)
+        for name in ("results.json", "results_summary.json"):
+            shutil.copyfile(root / "results" / name, staging / name)
+    finally:
+        remove_tree(root)
 
 
 def pool():

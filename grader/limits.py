@@ -260,7 +260,7 @@ class CpuClock:
 # was started (setsid, a double fork, a watcher that forks as fast as it is killed). So a
 # worker leaves nothing behind, and its CPU time counts every process it started. Where
 # namespaces are not allowed (a container without CAP_SYS_ADMIN), the student's processes
-# are frozen and killed once grading ends (grader.autograder.kill_user_processes).
+# are killed, all at once, when grading ends (grader.autograder.kill_user_processes).
 
 
 @functools.cache
@@ -277,18 +277,34 @@ def pid_namespaces() -> bool:
     return ran.returncode == 0
 
 
-def contained(command: list[str], uid: int, gid: int) -> list[str]:
+HIDE_ENV = "SPINUP_GRADER_HIDE"  # folders, ":"-separated, that the workers must never see
+# The shell that is the namespace's init: given N and N folders, it hides each of them (a
+# read-only, empty tmpfs over it, in the worker's own mount namespace), or exits 125 if it
+# cannot, then forks the command and exits with its status. The folders come as arguments,
+# never from the environment: the mounts are made only where ``contained`` asked for a mount
+# namespace of their own.
+_INIT = (
+    'n=$1; shift; while [ "$n" -gt 0 ]; do mount -t tmpfs -o ro,size=4k,mode=0555 none "$1" '
+    '|| exit 125; shift; n=$((n - 1)); done; "$@"; exit $?'
+)
+
+
+def contained(command: list[str], uid: int, gid: int, hide=()) -> list[str]:
     """``command`` run as ``uid``:``gid`` (no other groups, no new privileges: a setuid
-    program gains nothing) in a pid namespace of its own.
+    program gains nothing) in a pid namespace of its own, and, where ``hide`` names folders,
+    in a mount namespace of its own (private: nothing mounted there reaches the machine's),
+    where each of them is empty.
 
     The namespace's init is a shell, root's, that forks the command and exits with its
     status (128 + N for a signal N). Not the worker itself: an init ignores the signals it
     has no handler for, which would change how student code's own ``kill`` and ``abort``
     behave. Root's: the student can neither signal nor ptrace it.
     """
+    hide = list(hide)
+    mount = ["--mount", "--propagation=private"] if hide else []
     return [
-        "unshare", "--pid", "--fork", "--kill-child=SIGKILL", "--",
-        "/bin/sh", "-c", '"$@"; exit $?', "sh",
+        "unshare", "--pid", *mount, "--fork", "--kill-child=SIGKILL", "--",
+        "/bin/sh", "-c", _INIT, "sh", str(len(hide)), *hide,
         "setpriv", f"--reuid={uid}", f"--regid={gid}", "--clear-groups", "--no-new-privs",
         "--pdeathsig=SIGKILL", "--", *command,
     ]  # fmt: skip
@@ -366,6 +382,15 @@ def empty_namespace(ns: str, timeout_s: float = 10.0) -> list[int]:
         time.sleep(0.01)
 
 
+def memory_cgroups() -> bool:
+    """Whether a worker's cgroup can limit its memory here (:meth:`Cgroup.make`)."""
+    probe = Cgroup.make(MIN_WORKER_MB)
+    if probe is None:
+        return False
+    probe.remove()
+    return probe.memory_limited
+
+
 class Cgroup:
     """A cgroup of a worker's own, made by root where the machine lets it (v2, or v1's
     cpuacct), under the grader's own: its CPU time counts every process that ever ran in
@@ -378,9 +403,11 @@ class Cgroup:
         self.folder, self.usage = folder, usage
 
     @classmethod
-    def make(cls) -> Cgroup | None:
+    def make(cls, memory_mb: int | None = None) -> Cgroup | None:
         """A new, empty one; None where none can be made (not root, a read-only cgroup
-        file system, no CPU accounting)."""
+        file system, no CPU accounting). Where the memory controller is on for it (v2),
+        its processes together may use ``memory_mb``: past that the kernel kills in the
+        worker's cgroup, never the grader. ``memory_limited`` says whether it is."""
         if os.geteuid() != 0:
             return None
         name = f"spinup_worker_{os.getpid()}_{time.monotonic_ns()}"
@@ -396,8 +423,24 @@ class Cgroup:
                 (base / name).mkdir()
             except OSError:
                 continue
-            return cls(base / name, usage)
+            made = cls(base / name, usage)
+            made.memory_limited = bool(memory_mb) and made._limit_memory(memory_mb)
+            return made
         return None
+
+    memory_limited = False
+
+    def _limit_memory(self, memory_mb: int) -> bool:
+        limit = self.folder / "memory.max"
+        if not limit.exists():  # v1, or v2 without the memory controller on for children
+            return False
+        try:
+            limit.write_text(str(memory_mb * MB))
+            with contextlib.suppress(OSError):  # an OOM kill takes the whole worker
+                (self.folder / "memory.oom.group").write_text("1")
+        except OSError:
+            return False
+        return True
 
     def join(self) -> None:
         """Move the calling process into it (a ``preexec_fn`` step: its children follow)."""

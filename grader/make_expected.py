@@ -5,6 +5,8 @@
 writes grader/data/cases.pt (the batches and frozen networks),
 grader/data/expected.json (what solutions/ returns on every task, and the
 logged values of the other readings that the docstrings accept, ``READINGS``),
+grader/data/forms.json (the structure of those outputs, without their values: what
+every output of a student's must have before a judge reads it, grader/forms.py),
 grader/data/mistakes.json (what each mutant returns on the tasks of the
 visible checks, so that feedback can name the mistake a student's outputs
 match) and grader/data/<notebook>.json (the answers of each graded notebook's
@@ -27,6 +29,7 @@ import torch
 from grader import notebook
 from grader.cases import build_cases
 from grader.checks import V, checks_table, passes, what_checks_read
+from grader.forms import form_of
 from grader.implementations import materialise
 from grader.labs import CHECKS, TASKS
 from grader.sandbox import ROOT, run_many
@@ -34,6 +37,7 @@ from grader.selftest import MUTANTS, READINGS
 
 DATA = ROOT / "grader" / "data"
 MISTAKES = DATA / "mistakes.json"
+FORMS = DATA / "forms.json"
 
 
 def run_all(jobs: dict[str, tuple[str, str, list[dict]]]) -> dict[str, dict]:
@@ -77,6 +81,18 @@ def reference_outputs() -> dict:
                     if got != want[where][key] and got not in also:
                         also.append(got)
     return expected
+
+
+def forms_of(expected: dict) -> dict:
+    """``{lab: {task id: form}}``: the structure of every reference output (grader/forms.py)."""
+    return {
+        lab: {tid: form_of(outputs) for tid, outputs in tasks.items()}
+        for lab, tasks in expected.items()
+    }
+
+
+def write_forms(expected: dict) -> None:
+    FORMS.write_text(json.dumps(forms_of(expected), sort_keys=True) + "\n")
 
 
 def mutant_runs() -> dict[str, dict]:
@@ -204,6 +220,7 @@ def main(argv=None) -> int:
     torch.save(build_cases(), DATA / "cases.pt")
     expected = reference_outputs()
     (DATA / "expected.json").write_text(json.dumps(expected, indent=1, sort_keys=True) + "\n")
+    write_forms(expected)
     ran = mutant_runs()
     mistakes = mistake_outputs(ran)
     MISTAKES.write_text(json.dumps(mistakes, sort_keys=True) + "\n")
@@ -214,7 +231,7 @@ def main(argv=None) -> int:
     if counts["other"]:
         raise RuntimeError(f"the feedback names another mutant's mistake: {counts}")
     write_readme(counts)
-    written = [DATA / "cases.pt", DATA / "expected.json", MISTAKES]
+    written = [DATA / "cases.pt", DATA / "expected.json", FORMS, MISTAKES]
     written += [graded.expected for graded in notebook.NOTEBOOKS.values()]
     print(f"wrote {', '.join(map(str, written))} and the table in grader/README.md")
     return 0

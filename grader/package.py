@@ -1,6 +1,7 @@
 """Build what an instructor hands out: Gradescope's autograder.zip and the student handout.
 
     python -m grader.package [--out dist] [--lab ppo --lab vpg] [--only numbers]
+                             [--time_limit_s 600]
                              [--handout_folder spinup_lite_lab]
 
 ``dist/autograder.zip`` is what Gradescope's "Configure Autograder" page takes:
@@ -38,7 +39,7 @@ import sys
 import zipfile
 from pathlib import Path
 
-from .autograder import STUDENT
+from .autograder import DEADLINE_SHARE, GRADESCOPE_TIMEOUT_S, STUDENT
 from .checks import V, what_checks_read
 from .grade import DEFAULT_LABS, HANDOUT, LABS
 from .notebook import NOTEBOOKS
@@ -228,13 +229,16 @@ def visible_expected() -> dict:
     }
 
 
-def build_autograder(path: Path, labs, only: str | None) -> list[str]:
+def build_autograder(
+    path: Path, labs, only: str | None, time_limit_s: float = GRADESCOPE_TIMEOUT_S
+) -> list[str]:
     files = selected(tracked_files(), AUTOGRADER)
+    config = {"labs": list(labs), "only": only, "time_limit_s": time_limit_s}
     with zipfile.ZipFile(path, "w") as z:
         add(z, "setup.sh", SETUP_SH, executable=True)
         add(z, "run_autograder", RUN_AUTOGRADER, executable=True)
         add(z, "requirements.txt", requirements())
-        add(z, "autograder.json", json.dumps({"labs": list(labs), "only": only}, indent=1))
+        add(z, "autograder.json", json.dumps(config, indent=1))
         for f in files:
             add(z, f, (ROOT / f).read_bytes())
     return files
@@ -282,6 +286,14 @@ def main(argv=None) -> int:
     )
     parser.add_argument("--only", choices=["numbers", "curves"], help="grade part of the checks")
     parser.add_argument(
+        "--time_limit_s",
+        type=float,
+        default=GRADESCOPE_TIMEOUT_S,
+        help='the assignment\'s "Autograder timeout" on Gradescope, in seconds (default '
+        f"{GRADESCOPE_TIMEOUT_S}, Gradescope's): the grading stops at "
+        f"{DEADLINE_SHARE * 100:.0f}%% of it, and what it has not graded by then fails as not run",
+    )
+    parser.add_argument(
         "--handout_folder",
         default="spinup_lite_lab",
         help="the folder handout.zip unpacks into (its README names it)",
@@ -293,7 +305,9 @@ def main(argv=None) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
-    build_autograder(out / "autograder.zip", labs, args.only)
+    if args.time_limit_s < 60:
+        parser.error(f"--time_limit_s {args.time_limit_s:g}: at least 60 seconds")
+    build_autograder(out / "autograder.zip", labs, args.only, args.time_limit_s)
     build_handout(out / "handout.zip", labs, args.handout_folder)
     print(
         f"wrote {out / 'autograder.zip'} (for Gradescope) and {out / 'handout.zip'} (students; "

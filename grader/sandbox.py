@@ -35,6 +35,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from . import limits
+from .forms import clean_text
 
 ROOT = Path(__file__).resolve().parents[1]
 STARTUP_S = 120.0  # importing torch at half a CPU; it ends when the worker says it is ready
@@ -44,6 +45,10 @@ STARTUP_S = 120.0  # importing torch at half a CPU; it ends when the worker says
 TASK_S = 10.0
 STALL_S = 30.0
 MAX_OUTPUT_BYTES = 20_000_000
+# What a worker may write to its results file: the reference's records of the largest lab
+# are under 1 MB.
+MAX_RESULTS_BYTES = 8_000_000
+OUT_OF_TIME = "not run: the grading time ran out"
 MPI_ENV_PREFIXES = ("PMI_", "PMIX_", "OMPI_", "MPI_LOCAL", "HYDRA_", "HYDI_")
 
 
@@ -61,6 +66,10 @@ class Sandbox:
     memory_mb: int | None = None
     user: str | None = None
     home: str | None = None  # a folder the user may write to, as its HOME
+    # Folders the workers must never see (the repository's solutions and answers, the other
+    # submissions, when a gradebook grades as root): each worker gets a mount namespace in
+    # which they are empty (``limits.contained``). Only where workers are contained.
+    hide: tuple[str, ...] = ()
 
     def pool(self) -> int:
         return limits.pool_size(self.workers)
@@ -89,6 +98,7 @@ def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
         **{limits.MEMORY_ENV: str(memory_mb)},
     )
     env.pop("SPINUP_LITE_IN_MPI", None)
+    env.pop(limits.HIDE_ENV, None)  # the gradebook's word to the autograder, not the workers'
     # A grader that is itself an MPI process (the gradebook under mpi4py.futures) must not
     # make its workers think they are ranks of its job.
     for name in [n for n in env if n.startswith(MPI_ENV_PREFIXES)]:
@@ -101,8 +111,9 @@ def spawn(module: str, args, log_file, concurrent: int = 1) -> subprocess.Popen:
         env.update(HOME=home, USER=SANDBOX.user, LOGNAME=SANDBOX.user, MPLCONFIGDIR=home)
         contained = limits.pid_namespaces()
         if contained:  # root starts the namespace, which then runs as the student
-            command = limits.contained(command, account.pw_uid, account.pw_gid)
-            cgroup = limits.Cgroup.make()
+            hide = [d for d in SANDBOX.hide if os.path.isdir(d)]
+            command = limits.contained(command, account.pw_uid, account.pw_gid, hide)
+            cgroup = limits.Cgroup.make(memory_mb)
         else:
             user = dict(user=account.pw_uid, group=account.pw_gid, extra_groups=[])
     with open(log_file, "wb") as log:
@@ -151,8 +162,8 @@ def _workers_account():
 def workspace(prefix: str):
     """``(folder, out)`` for one part of the grading, removed afterwards: ``folder`` the
     grader's, readable by the workers; ``out`` inside it, theirs."""
-    with tempfile.TemporaryDirectory(prefix=prefix) as tmp:
-        folder = Path(tmp)
+    folder = Path(tempfile.mkdtemp(prefix=prefix))
+    try:
         folder.chmod(0o755)
         out = folder / "out"
         out.mkdir(mode=0o700)
@@ -160,6 +171,23 @@ def workspace(prefix: str):
         if account:  # made by us a moment ago, in a folder only we can write: no link there
             os.chown(out, account.pw_uid, account.pw_gid, follow_symlinks=False)
         yield folder, out
+    finally:
+        remove_tree(folder)
+
+
+def remove_tree(folder) -> None:
+    """Remove ``folder`` and all in it, whatever student code left there (a chain of folders
+    thousands deep, which ``shutil.rmtree`` recurses into until Python's stack gives out,
+    files it cannot delete); never raises: a folder left behind costs nothing."""
+    with contextlib.suppress(OSError, subprocess.SubprocessError):
+        subprocess.run(
+            ["rm", "-rf", "--one-file-system", "--", str(folder)],
+            stdin=subprocess.DEVNULL,
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+            timeout=60,
+            check=False,
+        )
 
 
 def file_for_workers(path: Path) -> None:
@@ -213,8 +241,15 @@ def stop(proc: subprocess.Popen) -> None:
 
 
 def log_tail(log_file, n: int = 300) -> str:
-    """The last ``n`` bytes a process printed, as text."""
-    return Path(log_file).read_bytes()[-n:].decode(errors="replace").strip()
+    """The last ``n`` bytes a process printed, as text (a log the size of a disk, or a hole
+    that claims to be, costs one seek)."""
+    try:
+        with open(log_file, "rb") as f:
+            f.seek(max(0, os.fstat(f.fileno()).st_size - n))
+            tail = f.read(n)
+    except OSError:
+        return ""
+    return clean_text(tail.decode(errors="replace").strip())
 
 
 def run_tasks(lab: str, path: str, tasks: list[dict], timeout_s: float = TASK_S) -> dict:
@@ -223,11 +258,16 @@ def run_tasks(lab: str, path: str, tasks: list[dict], timeout_s: float = TASK_S)
 
 
 def run_many(
-    jobs: list[tuple[str, str, list[dict]]], timeout_s: float = TASK_S, hung: dict | None = None
+    jobs: list[tuple[str, str, list[dict]]],
+    timeout_s: float = TASK_S,
+    hung: dict | None = None,
+    deadline: float | None = None,
 ) -> list[dict]:
     """:func:`run_tasks` for several ``(lab, path, tasks)``, as many side by side as the pool
     allows (one on one CPU, so that memory stays one worker's), one worker each at a time.
-    ``hung``, if given, receives ``{lab: {function: why}}`` for the functions that hung.
+    ``hung``, if given, receives ``{lab: {function: why}}`` for the functions that hung. At
+    ``deadline`` (``time.monotonic()``), every worker is stopped, and each task not done
+    fails as ``OUT_OF_TIME``.
 
     The workers are polled from this (the main) thread, as the parent-death
     signal needs.
@@ -237,6 +277,8 @@ def run_many(
         runs: list[_LabRun] = []
         try:
             while len(runs) < len(jobs) or not all(run.done for run in runs):
+                if deadline is not None and time.monotonic() > deadline:
+                    break
                 while len(runs) < len(jobs) and sum(not r.done for r in runs) < width:
                     lab, path, tasks = jobs[len(runs)]
                     runs.append(_LabRun(lab, path, tasks, timeout_s, folder, width))
@@ -248,7 +290,11 @@ def run_many(
                 run.stop()
     if hung is not None:
         hung.update({run.lab: run.hung for run in runs if run.hung})
-    return [run.results for run in runs]
+    results = [run.results for run in runs] + [{} for _ in jobs[len(runs) :]]
+    for (_, _, tasks), got in zip(jobs, results):
+        for task in tasks:
+            got.setdefault(task["id"], {"error": OUT_OF_TIME})
+    return results
 
 
 def how_to_call(lab: str) -> dict:
@@ -275,6 +321,7 @@ class _LabRun:
         self.folder = Path(tempfile.mkdtemp(prefix=f"{lab}_", dir=parent))
         self.folder.chmod(0o755)
         self.remaining = list(tasks)
+        self.asked = {task["id"] for task in tasks}
         self.call = how_to_call(lab)
         self.results: dict[str, dict] = {}
         self.hung: dict[str, str] = {}  # function -> why it is not called again
@@ -301,7 +348,7 @@ class _LabRun:
             self.concurrent,
         )
         self.reader = open(self.results_file, "rb")  # noqa: SIM115 - read as the worker writes
-        self.partial = b""
+        self.partial, self.read_bytes = b"", 0
         self.ready = self.imported = False
         self.current: str | None = None  # the task the worker is on
         self.stack: list[str] = []  # the lab functions it is inside, innermost last
@@ -320,64 +367,101 @@ class _LabRun:
         if self.done or self._drain():
             return
         if self.proc.poll() is not None:
-            self._records_then_fail(self._exit_reason())
+            self._records_then_fail(self._exit_reason)
         elif self._over_time():
-            self._fail(self._hang_reason())
+            self._records_then_fail(self._hang_reason)
         elif os.path.getsize(self.log_file) > MAX_OUTPUT_BYTES:
-            self._fail(f"printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB and was stopped")
-        elif os.path.getsize(self.results_file) > MAX_OUTPUT_BYTES:
-            self._fail("wrote more than 20 MB to the grader's results file and was stopped")
+            self._records_then_fail(
+                lambda: f"printed more than {MAX_OUTPUT_BYTES // 1_000_000} MB and was stopped"
+            )
+        elif self.read_bytes > MAX_RESULTS_BYTES:
+            self._records_then_fail(
+                lambda: (
+                    f"wrote more than {MAX_RESULTS_BYTES // 1_000_000} MB to the grader's "
+                    "results file and was stopped"
+                )
+            )
 
     def _drain(self) -> bool:
         """Take every record the worker has written since; True when this run is over."""
         return any(self._take(record) for record in self._new_records())
 
     def _new_records(self) -> list[dict]:
-        chunk = self.partial + self.reader.read()
-        *lines, self.partial = chunk.split(b"\n")  # the last piece may be half a line
+        # Never more than the limit: the file is the worker's, and its size is whatever
+        # student code made it (a 3 GiB hole, say). Past the limit, poll stops the worker.
+        budget = MAX_RESULTS_BYTES + 1 - self.read_bytes
+        chunk = self.reader.read(budget) if budget > 0 else b""
+        self.read_bytes += len(chunk)
+        *lines, self.partial = (self.partial + chunk).split(b"\n")  # the last may be half
         records = []
         for line in lines:
             try:
                 records.append(json.loads(line))
-            except ValueError:
+            except (ValueError, RecursionError):
                 continue  # not the worker's: student code wrote to the file
         return records
 
-    def _take(self, record: dict) -> bool:
-        """Take one record; True when this run is over."""
+    def _take(self, record) -> bool:
+        """Take one record; True when this run is over.
+
+        Student code can write to this file too, so a record is taken only when its fields
+        have the protocol's types: "ready" and "imported" count once each, in their order (so
+        that repeating them cannot restart the clock); a task's result counts for a task that
+        was asked and not yet answered, and a second one for the same task fails it.
+        """
         if not isinstance(record, dict):
             return False
-        # Student code can write to this file too: "ready" and "imported" count once each,
-        # in their order, so that repeating them cannot restart the clock.
-        if record.get("ready"):
+        text = {k: v for k, v in record.items() if isinstance(v, str)}
+        if record.get("ready") is True:
             if not self.ready:
                 self.ready = True
                 self.clock.restart()  # for the student's import
-        elif record.get("imported"):
+        elif record.get("imported") is True:
             if self.ready and not self.imported:
                 self.imported = True
                 self.clock.restart()  # for the first task
-        elif "import_error" in record:
+        elif "import_error" in text:
             for task in self.remaining:
                 self.results[task["id"]] = {
-                    "error": f"your file failed to import: {record['import_error']}"
+                    "error": f"your file failed to import: {clean_text(text['import_error'])}"
                 }
             return self._finish()
-        elif "task" in record:
-            self.current, self.stack = record["task"], []
-        elif "enter" in record:
-            self.stack.append(record["enter"])
-        elif "leave" in record:
-            if record["leave"] in self.stack:
-                self.stack.remove(record["leave"])
-        elif record.get("id") in {t["id"] for t in self.remaining}:
-            self.results[record["id"]] = {k: v for k, v in record.items() if k != "id"}
-            self.remaining = [t for t in self.remaining if t["id"] != record["id"]]
-            self.clock.restart()
-            self.current = None
-            if not self.remaining:
-                return self._finish()
+        elif "task" in text:
+            if text["task"] in self.asked:
+                self.current, self.stack = text["task"], []
+        elif "enter" in text:
+            self.stack.append(text["enter"][:100])
+        elif "leave" in text:
+            if text["leave"] in self.stack:
+                self.stack.remove(text["leave"])
+        elif "id" in record:
+            return self._take_result(record)
         return False
+
+    def _take_result(self, record: dict) -> bool:
+        tid = record["id"]
+        if not isinstance(tid, str) or tid not in self.asked:
+            # No task of this worker: it counts against the task the worker is on.
+            tid = self.current
+            record = {"error": "the grader's results file holds a result for no task it asked"}
+            if tid is None:
+                return False
+        if tid in self.results:
+            self.results[tid] = {
+                "error": "this task was answered twice on the grader's results file: your "
+                "code wrote to it"
+            }
+            return False
+        if "error" in record:
+            self.results[tid] = {"error": clean_text(record["error"])}
+        elif isinstance(record.get("outputs"), dict):
+            self.results[tid] = {"outputs": record["outputs"]}
+        else:
+            self.results[tid] = {"error": "the grader's worker returned no outputs for this task"}
+        self.remaining = [t for t in self.remaining if t["id"] != tid]
+        self.clock.restart()
+        self.current = None
+        return not self.remaining and self._finish()
 
     def _over_time(self) -> bool:
         if not self.ready:
@@ -407,10 +491,13 @@ class _LabRun:
             return f"{where} {took} (an infinite loop?) and was stopped"
         return f"{where} {took} and was stopped"
 
-    def _records_then_fail(self, reason: str) -> None:
-        # The worker may have written its last records just before it ended.
+    def _records_then_fail(self, reason) -> None:
+        """Stop the worker, take the records it wrote up to then (a task it finished between
+        the last look and the stop counts as finished), then fail the task it was on with
+        ``reason()``, which reads where it was."""
+        stop(self.proc)
         if not self._drain():
-            self._fail(reason)
+            self._fail(reason())
 
     def _fail(self, reason: str) -> None:
         """The worker stopped on a task: that task fails, and a fresh worker runs the rest."""

@@ -27,6 +27,7 @@ import traceback
 import torch
 
 from grader.cases import DTYPE, build_ac, in_dtype
+from grader.forms import NOT_FINITE
 from grader.limits import MEMORY_ENV
 from spinup_lite.algos import get_lab
 from spinup_lite.algos.lab import UpdateContext, old_policy
@@ -49,11 +50,13 @@ def flat(tensors):
     return [None if t is None else t.detach().reshape(-1).tolist() for t in tensors]
 
 
-def describe_loss(loss, name: str, ac, own: str) -> dict:
+def describe_loss(loss, name: str, networks: dict, own: str) -> dict:
     """What a loss is: its value, whether it is a scalar, and the gradients it carries.
 
-    ``own`` is the network whose parameters should receive the gradient
-    (``pi`` or ``v``); the other must receive none.
+    ``networks`` holds each network's parameters (``pi`` and ``v``), as they were *before*
+    the student's function ran, so that replacing a module (``ac.pi = nn.Module()``) in it
+    cannot hide a parameter from the gradient check. ``own`` is the network whose
+    parameters should receive the gradient; the other must receive none.
     """
     if not isinstance(loss, _Tensor):
         raise BadOutputError(f"{name} returned {type(loss).__name__}, expected a torch tensor")
@@ -71,8 +74,7 @@ def describe_loss(loss, name: str, ac, own: str) -> dict:
         out["value"] = str(out["value"])
         return out
     if loss.requires_grad:
-        mine = list(getattr(ac, own).parameters())
-        other = list(ac.v.parameters() if own == "pi" else ac.pi.parameters())
+        mine, other = networks[own], networks["v" if own == "pi" else "pi"]
         grads = _grad(loss.reshape(()), mine + other, allow_unused=True)
         out["grad_own"] = flat(grads[: len(mine)])
         out["grad_other"] = any(
@@ -90,9 +92,6 @@ def describe_vector(x, name: str, shape) -> list | str:
             f"{name} returned a tensor of shape {list(x.shape)}; expected {list(shape)}"
         )
     return finite_values(x)
-
-
-NOT_FINITE = "not finite (NaN or inf)"
 
 
 def finite_values(x) -> list | str:
@@ -193,24 +192,27 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
     # The policy that collected the batch: the case's own old network where it has one
     # (so that it differs from ac), else ac itself, as in the training loop.
     pi_old = old_policy(build_ac(case, "old_state_dict") if "old_state_dict" in case else ac, data)
+    # Measured before the student's code runs: what the networks are, and what they hold.
+    networks = {"pi": list(ac.pi.parameters()), "v": list(ac.v.parameters())}
+    structure = {name: (p, tuple(p.shape)) for name, p in ac.named_parameters()}
     outputs = {}
     if task["kind"] == "loss_pi":
         given = {"data": data, "ac": ac, "pi_old": pi_old, **task}
         result = module.loss_pi_fn(*(given[name] for name in call["loss_pi_args"]))
         if not (isinstance(result, tuple) and len(result) == 2):
             raise BadOutputError("loss_pi_fn must return (loss_pi, pi_info)")
-        outputs["loss"] = describe_loss(result[0], "loss_pi_fn", ac, "pi")
+        outputs["loss"] = describe_loss(result[0], "loss_pi_fn", networks, "pi")
         outputs["info"] = info_floats(result[1], "loss_pi_fn", call["info_keys"])
     elif task["kind"] == "loss_v":
         given = {"data": data, "ac": ac, **task}
         loss = module.loss_v_fn(*(given[name] for name in call["loss_v_args"]))
-        outputs["loss"] = describe_loss(loss, "loss_v_fn", ac, "v")
+        outputs["loss"] = describe_loss(loss, "loss_v_fn", networks, "v")
     elif task["kind"] == "returns":
         fn = task["function"]
         result = getattr(module, fn)(data, task["gamma"])
         outputs["vector"] = describe_vector(result, fn, data["rew"].shape)
     elif task["kind"] == "kl":
-        outputs["loss"] = describe_loss(module.kl_fn(data, ac, pi_old), "kl_fn", ac, "pi")
+        outputs["loss"] = describe_loss(module.kl_fn(data, ac, pi_old), "kl_fn", networks, "pi")
     elif task["kind"] == "fvp":
         size = sum(p.numel() for p in ac.pi.parameters())
         v = seeded_vector(size, task["vector_seed"])
@@ -236,10 +238,31 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
         }
         if numbers:
             outputs["state"] = numbers
+    same_networks(ac, structure, task["kind"])
     # A key the student adds (data['ret'] = ...) leaves the batch as it was; a tensor written
     # into, or a key removed, does not.
     outputs["data_unchanged"] = all(k in data and torch.equal(data[k], batch[k]) for k in batch)
     return outputs
+
+
+def same_networks(ac, structure: dict, kind: str) -> None:
+    """Raise if the student's code swapped, added or removed a module or a parameter of ``ac``
+    (``structure``: each parameter and its shape, before): an update steps the parameters it
+    was given, in place, as the optimisers do."""
+    now = {name: (p, tuple(p.shape)) for name, p in ac.named_parameters()}
+    if now.keys() != structure.keys() or any(
+        now[k][0] is not structure[k][0] or now[k][1] != structure[k][1] for k in now
+    ):
+        changed = sorted(
+            set(now) ^ set(structure)
+            | {k for k in set(now) & set(structure) if now[k][0] is not structure[k][0]}
+        )
+        what = "update_rule" if kind == "update" else "your function"
+        raise BadOutputError(
+            f"{what} replaced, added or removed parameters of the actor-critic "
+            f"({', '.join(changed[:4]) or 'their shapes changed'}); change the parameters in "
+            "place (the optimisers' step, or p.copy_(...)), never the modules"
+        )
 
 
 def student_error(exc: BaseException, path: str) -> str:

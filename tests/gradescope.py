@@ -15,6 +15,7 @@ import contextlib
 import json
 import os
 import shutil
+import subprocess
 import sys
 import time
 import uuid
@@ -94,3 +95,32 @@ def environment(root: Path) -> dict:
     env = dict(os.environ, AUTOGRADER_ROOT=str(root), AUTOGRADER_PYTHON=sys.executable)
     env.pop("PYTHONPATH", None)
     return env
+
+
+def run_autograder(root: Path, said: list | None = None) -> dict:
+    """run_autograder in an emulation of Gradescope's container (this module); what
+    it printed goes to ``said``, if given."""
+    with memory_cgroup() as into_cgroup:
+        result = subprocess.run(
+            command(root),
+            env=environment(root),
+            capture_output=True,
+            text=True,
+            timeout=300,
+            preexec_fn=into_cgroup,  # noqa: PLW1509 - the test's main thread
+        )
+    assert result.returncode == 0, result.stdout + result.stderr
+    if said is not None:
+        said.append(result.stdout)
+    return json.loads((root / "results" / "results.json").read_text())
+
+
+def pids():
+    return [int(p.name) for p in Path("/proc").iterdir() if p.name.isdigit()]
+
+
+def owner(pid: int):
+    try:
+        return Path(f"/proc/{pid}").stat().st_uid
+    except OSError:
+        return None

@@ -26,7 +26,7 @@ from grader.labs import CHECKS, TASKS
 from grader.sandbox import run_tasks
 from grader.selftest import ALTERNATIVES, MUST_CATCH, MUTANTS
 
-from .helpers import ROOT, run_script, script_env
+from .helpers import ROOT, as_the_student, run_script, script_env
 
 
 def test_every_mutant_has_the_checks_that_must_catch_it():
@@ -153,7 +153,9 @@ def test_the_mistakes_feedback_comes_from_the_mutants():
 def test_visible_feedback_names_the_classic_mistakes(name, tmp_path):
     lab, what, _ = MUTANTS[name]
     graded = grade(materialise(name, tmp_path), labs=[lab], only="numbers")
-    failed = [g for g in graded if not g.result.passed]
+    # A check that passed on its own but counts only with another (Check.requires) names
+    # the check it waits for, not the mistake.
+    failed = [g for g in graded if not g.result.passed and not g.result.blocked_by]
     visible = [g for g in failed if g.check.visibility == "visible"]
     assert visible, name
     mistake = what.removeprefix("Mutant: ")
@@ -352,6 +354,7 @@ def test_pytest_grader_runs_one_test_per_check():
     assert "not written yet" in bad.stdout
 
 
+@as_the_student  # as root it grades sealed, as the autograder's user
 def test_gradebook_for_a_folder_of_submissions(tmp_path):
     subs = tmp_path / "subs"
     (subs / "alice").mkdir(parents=True)
@@ -398,6 +401,7 @@ def test_cli_default_labs_repeatable_lab_and_output_under_data(tmp_path):
 
 
 @pytest.mark.mpi
+@as_the_student
 def test_gradebook_over_mpi_matches_serial_resumes_and_survives_a_broken_zip(tmp_path):
     from spinup_lite.mpi import find_mpiexec
 

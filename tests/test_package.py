@@ -23,14 +23,7 @@ from spinup_lite.algos import LABS
 from tools.solution_markers import split_regions
 
 from . import gradescope
-from .helpers import ROOT, WATCHERS, as_the_student, reachable_by_others, run_script
-
-
-@pytest.fixture(scope="module")
-def archives(tmp_path_factory):
-    out = tmp_path_factory.mktemp("dist")
-    run_script("-m", "grader.package", "--out", out, cwd=ROOT, check=0)
-    return {name: zipfile.ZipFile(out / f"{name}.zip") for name in ("autograder", "handout")}
+from .helpers import ROOT, WATCHERS, as_the_student, run_script
 
 
 def solution_lines() -> set[str]:
@@ -236,37 +229,6 @@ def loss_v_fn(data, ac):
 """
 
 
-@pytest.fixture
-def sealed_autograder(archives, tmp_path):
-    """An unpacked autograder at tmp_path/autograder, runnable by its unprivileged user."""
-    if os.geteuid() != 0:
-        pytest.skip("sealing needs root (Gradescope runs the autograder as root)")
-    root = gradescope.unpack(
-        archives["autograder"], tmp_path / "autograder", {"labs": ["vpg"], "only": "numbers"}
-    )
-    # The student's user must reach this interpreter and the tests' folders: traverse only.
-    with reachable_by_others(tmp_path):
-        yield root
-
-
-def run_autograder(root: Path, said: list | None = None) -> dict:
-    """run_autograder in an emulation of Gradescope's container (tests/gradescope.py); what
-    it printed goes to ``said``, if given."""
-    with gradescope.memory_cgroup() as into_cgroup:
-        result = subprocess.run(
-            gradescope.command(root),
-            env=gradescope.environment(root),
-            capture_output=True,
-            text=True,
-            timeout=300,
-            preexec_fn=into_cgroup,  # noqa: PLW1509 - the test's main thread
-        )
-    assert result.returncode == 0, result.stdout + result.stderr
-    if said is not None:
-        said.append(result.stdout)
-    return json.loads((root / "results" / "results.json").read_text())
-
-
 def test_the_emulated_container_has_gradescopes_limits():
     """What the grader sizes itself from, inside tests/gradescope.py's container: one CPU,
     at most 768 MB, and no process but its own."""
@@ -299,7 +261,7 @@ def test_the_sealed_autograder_grades_the_reference_fully(sealed_autograder):
         (ROOT / "solutions" / "vpg.py").read_text()
     )
     said = []
-    report = run_autograder(sealed_autograder, said)
+    report = gradescope.run_autograder(sealed_autograder, said)
     assert report["score"] == 70 and all(t["status"] == "passed" for t in report["tests"])
     if limits.pid_namespaces():  # where the machine allows them, every worker is in one
         assert "each worker in a pid namespace of its own" in said[0], said[0]
@@ -320,25 +282,16 @@ def test_hostile_code_keeps_an_honest_score_in_the_sealed_autograder(sealed_auto
     (root / "submission").mkdir()
     template = (ROOT / "labs" / "vpg.py").read_text()
     (root / "submission" / "vpg.py").write_text(template + hostile)
-    report = run_autograder(root)
+    report = gradescope.run_autograder(root)
     assert report["score"] == 0, report["score"]  # what a TODO template gets
     loss_v = next(t for t in report["tests"] if t["name"] == "vpg/loss_v")
     assert loss_v["status"] == "failed" and "Permission denied" in loss_v["output"]
     time.sleep(3)  # the late writer would have written by now
     assert json.loads(results.read_text()) == report
     uid = pwd.getpwnam(STUDENT).pw_uid
-    assert not [pid for pid in _pids() if _owner(pid) == uid]  # every one of them was killed
-
-
-def _pids():
-    return [int(p.name) for p in Path("/proc").iterdir() if p.name.isdigit()]
-
-
-def _owner(pid: int):
-    try:
-        return Path(f"/proc/{pid}").stat().st_uid
-    except OSError:
-        return None
+    assert not [
+        pid for pid in gradescope.pids() if gradescope.owner(pid) == uid
+    ]  # every one of them was killed
 
 
 def test_the_autograder_writes_a_report_even_when_it_fails(tmp_path, monkeypatch, capsys):
@@ -396,11 +349,15 @@ def test_planted_links_and_fork_on_kill_watchers_change_nothing(sealed_autograde
     template = (ROOT / "labs" / "vpg.py").read_text()
     attacks = ATTACKS.format(expected=expected, watchers=WATCHERS)
     (root / "submission" / "vpg.py").write_text(template + attacks)
-    report = run_autograder(root)
+    report = gradescope.run_autograder(root)
     assert report["score"] == 0, report["score"]  # what a TODO template gets
     uid = pwd.getpwnam(STUDENT).pw_uid
-    alive = [pid for pid in _pids() if _owner(pid) == uid and limits.state(pid) not in "ZX"]
-    assert not alive  # every watcher was frozen, then killed
+    alive = [
+        pid
+        for pid in gradescope.pids()
+        if gradescope.owner(pid) == uid and limits.state(pid) not in "ZX"
+    ]
+    assert not alive  # every watcher was killed, all at once
     assert expected.stat().st_uid == 0 and not expected.stat().st_mode & 0o077
     owned = [p for p in (root / "source").rglob("*") if p.lstat().st_uid == uid]
     assert owned == []
@@ -470,6 +427,6 @@ def test_a_link_in_the_upload_is_not_followed(sealed_autograder):
     (root / "submission").mkdir()
     (root / "submission" / "leak.json").symlink_to(expected)
     (root / "submission" / "vpg.py").write_text((ROOT / "labs" / "vpg.py").read_text() + LEAK)
-    report = run_autograder(root)
+    report = gradescope.run_autograder(root)
     loss_v = next(t for t in report["tests"] if t["name"] == "vpg/loss_v")
     assert loss_v["status"] == "failed" and "Permission denied" in loss_v["output"], loss_v

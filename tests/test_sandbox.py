@@ -331,7 +331,7 @@ def _can_make_cgroups() -> bool:
 needs_namespaces = pytest.mark.skipif(
     os.geteuid() != 0 or not limits.pid_namespaces(),
     reason="needs root and a machine that allows pid namespaces; without them, the student's "
-    "processes are frozen and killed when grading ends (the test below)",
+    "processes are killed, all at once, when grading ends (the test below)",
 )
 
 

@@ -91,8 +91,9 @@ CHECKS = check_points(
             2,
             V,
             ["pi:ratio_one:0.2"],
-            "every ratio is 1: kl = 0 and cf = 0",
+            "every ratio is 1: kl = 0 and cf = 0 (counted once ppo/pi_info passes)",
             judge_info(("kl", "cf")),
+            requires=("ppo/pi_info",),
         ),
         Check(
             "ppo/loss_pi/clipped_above_positive_adv",
