@@ -21,6 +21,7 @@ from pathlib import Path
 from spinup_lite.algos import get_lab
 
 from . import curves
+from .autograder import UNSEALED
 from .curves import describe
 from .grade import DEFAULT_LABS, LABS, grade, table, write_reports
 from .limits import MIN_WORKER_MB
@@ -161,8 +162,17 @@ def main(argv=None) -> int:
         except KeyboardInterrupt:
             print("grading interrupted: no report written", file=sys.stderr)
             return 130
-    write_reports(graded, args.out)
+    # Someone else's code, graded in this process's sight: it could read whatever this user
+    # can. The gradebook grades sealed, as root (grader/README.md, "Grading a class").
+    note = (
+        f"Graded {UNSEALED}; to grade sealed, run python -m grader.gradebook as root"
+        if args.submission
+        else None
+    )
+    write_reports(graded, args.out, note)
     print(table(graded))
+    if note:
+        print(note, file=sys.stderr)
     print(f"Wrote {args.out}")
     return 0
 

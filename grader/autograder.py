@@ -82,14 +82,19 @@ def seal(source: Path, results: Path) -> None:
             path = Path(folder) / name
             if not path.is_symlink():
                 path.chmod(path.stat().st_mode | 0o444)
+    seal_secrets(source)
+    results.mkdir(parents=True, exist_ok=True)
+    os.chown(results, 0, 0)
+    results.chmod(0o755)  # what Gradescope's harness put there stays: only root writes here
+
+
+def seal_secrets(source: Path) -> None:
+    """The ``SECRETS`` under ``source`` root's, and readable by root only."""
     for secret in SECRETS:
         path = source / secret
         if path.exists():
             os.chown(path, 0, 0)
             path.chmod(0o600)
-    results.mkdir(parents=True, exist_ok=True)
-    os.chown(results, 0, 0)
-    results.chmod(0o755)  # what Gradescope's harness put there stays: only root writes here
 
 
 def give_to(folder: Path, account: pwd.struct_passwd) -> None:
@@ -132,7 +137,15 @@ def _kill_all_at_once(uid: int) -> None:
         except BaseException:
             code = 1
         os._exit(code)
-    _, status = os.waitpid(child, 0)
+    # Once it is the uid, student code may stop it (SIGSTOP): never wait on it for long.
+    for _ in range(200):
+        done, status = os.waitpid(child, os.WNOHANG)
+        if done:
+            break
+        time.sleep(0.005)
+    else:
+        os.kill(child, signal.SIGKILL)
+        _, status = os.waitpid(child, 0)
     if os.WIFEXITED(status) and os.WEXITSTATUS(status) != 0:
         raise RuntimeError(f"could not become uid {uid} to kill its processes")
 

@@ -440,7 +440,10 @@ def _result(job: dict, result_file: Path) -> dict:
         and not isinstance(seconds, bool)
     ):
         return {"error": f"{where}: the training process returned no learning curve"}
-    return {"returns": [float(r) for r in returns], "seconds": float(seconds)}
+    try:
+        return {"returns": [float(r) for r in returns], "seconds": float(seconds)}
+    except OverflowError:  # an integer too large for a float: no return is that
+        return {"error": f"{where}: the training process returned no learning curve"}
 
 
 def _evaluated(job: dict, result: dict) -> dict:

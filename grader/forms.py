@@ -21,6 +21,8 @@ part fail, and each with that message. The invariant a reviewer can check:
 
 from __future__ import annotations
 
+import math
+
 NOT_FINITE = "not finite (NaN or inf)"  # grader/worker.py's mark for a tensor with NaN or inf
 NON_FINITE_NUMBERS = ("nan", "inf", "-inf")  # a loss value that is not finite, as str(float)
 MAX_TEXT = 2000  # characters of any message that comes from the student's process
@@ -128,7 +130,7 @@ def conform(got, form, where: str):
         if got is None or got == NOT_FINITE:
             return got
         if isinstance(got, list) and len(got) == spec and all(map(_is_number, got)):
-            return [float(x) for x in got]
+            return [_float(x) for x in got]
         what = (
             f"a list of {len(got)} number(s)"
             if isinstance(got, list) and all(map(_is_number, got))
@@ -150,8 +152,16 @@ def _scalar(got, kind: str, where: str):
     if got is None or got in NON_FINITE_NUMBERS:
         return got
     if _is_number(got):
-        return float(got)
+        return _float(got)
     return Bad(f"{where} is {describe(got)}; expected a number")
+
+
+def _float(x) -> float:
+    """A number as a float; an integer too large for one (JSON allows 10**400) is inf."""
+    try:
+        return float(x)
+    except OverflowError:
+        return math.inf if x > 0 else -math.inf
 
 
 def _keys(spec: dict) -> str:
@@ -172,7 +182,10 @@ def conform_results(results: dict, forms: dict) -> dict:
         elif "error" in record:
             out[tid] = {"error": clean_text(record["error"])}
         elif "outputs" in record:
-            outputs = conform(record["outputs"], form, f"task {tid}: the outputs")
+            try:
+                outputs = conform(record["outputs"], form, f"task {tid}: the outputs")
+            except Exception as exc:  # noqa: BLE001 - whatever it is, it is not the form
+                outputs = Bad(f"task {tid}: the outputs could not be read ({type(exc).__name__})")
             if isinstance(outputs, Bad):
                 out[tid] = {"error": outputs.message}
             else:

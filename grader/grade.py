@@ -45,17 +45,20 @@ def gradable(check: Check) -> bool:
 
 
 def grade_numbers(
-    folder: Path, labs, hung: dict | None = None, deadline: float | None = None
+    folder: Path, labs, hung: dict | None = None, deadline: float | None = None, names=None
 ) -> list[Graded]:
-    """The numbers checks of ``labs``, each lab's tasks in a worker of its own, side by side;
-    ``hung``, if given, receives ``{lab: {function: why}}`` for the functions that hung. At
-    ``deadline`` the workers are stopped and their tasks not yet run fail."""
+    """The numbers checks of ``labs`` (only those in ``names``, if given), each lab's tasks
+    in a worker of its own, side by side; ``hung``, if given, receives ``{lab: {function:
+    why}}`` for the functions that hung. At ``deadline`` the workers are stopped and their
+    tasks not yet run fail."""
     expected = json.loads(EXPECTED.read_text())
     mistakes = json.loads(MISTAKES.read_text())
     forms = json.loads(FORMS.read_text())
     graded, jobs = [], []
     for lab in labs:
-        checks = [c for c in CHECKS if c.lab == lab and gradable(c)]
+        checks = [
+            c for c in CHECKS if c.lab == lab and gradable(c) and (names is None or c.name in names)
+        ]
         path = folder / f"{lab}.py"
         if not path.is_file():
             missing = Result(False, f"no {lab}.py in the submission: the {lab} lab scores 0")
@@ -147,14 +150,17 @@ def grade(
     say = say or (lambda line: None)
     # Workers run from the repo root: a path relative to here would not be found there.
     folder = Path(folder).resolve()
+    labs = list(dict.fromkeys(labs))  # a lab named twice is graded once
     code_labs = [lab for lab in labs if lab in LABS]
     plan = planned(labs, code_labs, only, envs)
     done: dict[str, Graded] = {}
     hung: dict = {}  # lab -> its functions that hung in the numbers checks
+    prerequisites: list[Graded] = []  # checks graded only for the others' ``requires``
 
     def report(pending: str) -> list[Graded]:
         out = [done.get(c.name) or Graded(c, Result(False, pending)) for c in plan]
-        return sorted(with_requirements(out), key=lambda g: labs.index(g.check.lab))
+        out = with_requirements(out, prerequisites)
+        return sorted(out, key=lambda g: labs.index(g.check.lab))
 
     def part_done(graded) -> None:
         done.update({g.check.name: g for g in graded})
@@ -165,6 +171,11 @@ def grade(
         n = sum(c.lab in code_labs for c in CHECKS if gradable(c))
         say(f"{', '.join(code_labs)}: {n} numbers checks on frozen batches (seconds)")
         part_done(grade_numbers(folder, code_labs, hung, deadline))
+    needed = {n for c in plan for n in c.requires} - {c.name for c in plan}
+    if only == "curves" and code_labs and needed and not HANDOUT.is_file():
+        # A curve counts only where the update passes: graded, though not reported.
+        say(f"{', '.join(code_labs)}: the update checks that the curves count on")
+        prerequisites += grade_numbers(folder, code_labs, hung, deadline, names=needed)
     if only in (None, "curves") and code_labs:
         checks = [(lab, e) for lab in code_labs for e in lab_envs(lab, envs)]
         say(
@@ -195,11 +206,11 @@ def grade(
     return report(OUT_OF_TIME)
 
 
-def with_requirements(graded: list[Graded]) -> list[Graded]:
-    """``graded``, each check that passed but whose ``requires`` did not failed, saying so.
-    A requirement not graded in this run (a hidden check in the student handout,
-    ``--only curves``) leaves the check's verdict as it is, with a word on it."""
-    by_name = {g.check.name: g for g in graded}
+def with_requirements(graded: list[Graded], prerequisites=()) -> list[Graded]:
+    """``graded``, each check that passed but whose ``requires`` did not (among ``graded``
+    and ``prerequisites``) failed, saying so. A requirement not graded in this run (a hidden
+    check, in the student handout) leaves the check's verdict as it is, with a word on it."""
+    by_name = {g.check.name: g for g in [*graded, *prerequisites]}
     out = []
     for g in graded:
         failed = [n for n in g.check.requires if n in by_name and not by_name[n].result.passed]

@@ -28,6 +28,7 @@ import functools
 import json
 import os
 import shutil
+import stat
 import subprocess
 import sys
 import tempfile
@@ -38,11 +39,13 @@ from pathlib import Path
 
 from . import limits
 from .__main__ import add_sandbox_flags, configure_sandbox, submission_folder
-from .autograder import STUDENT, UNSEALED
+from .autograder import STUDENT, UNSEALED, seal_secrets
 from .grade import DEFAULT_LABS, LABS, grade, write_reports
 from .sandbox import ROOT, remove_tree
 
-UNLIMITED_S = 24 * 3600  # a gradebook's deadline: none that a grading would reach
+# A gradebook's limit for one submission: ten times what the slowest assignment takes, so
+# that only a grading that would never end reaches it.
+SUBMISSION_LIMIT_S = 3600
 
 
 def grade_one(entry: str, out: str, labs: list[str], only: str | None, sandbox: dict) -> dict:
@@ -73,6 +76,16 @@ def grade_one(entry: str, out: str, labs: list[str], only: str | None, sandbox: 
         return {"name": name, "error": f"{type(exc).__name__}: {exc} ({tail})"}
 
 
+def closed_to_others(folder: Path) -> Path | None:
+    """The first folder on the way to ``folder`` (itself included) that other users may not
+    enter, or None."""
+    folder = folder.resolve()
+    for path in [*reversed(folder.parents), folder]:
+        if not path.stat().st_mode & stat.S_IXOTH:
+            return path
+    return None
+
+
 def hidden(submissions: Path, out: Path) -> list[str]:
     """What a student's process must not see while a class is graded on this machine: every
     folder of this repository but the interpreter's (its solutions, answers and history, the
@@ -93,16 +106,17 @@ def sealed_source(labs: tuple[str, ...], only: str | None) -> Path:
 
     from .package import build_autograder
 
-    folder = Path(tempfile.mkdtemp(prefix="gradebook_source_"))
-    folder.chmod(0o755)
+    folder = Path(tempfile.mkdtemp(prefix="gradebook_source_"))  # root's alone, until sealed
     archive = folder / "autograder.zip"
-    build_autograder(archive, labs, only, time_limit_s=UNLIMITED_S)
+    build_autograder(archive, labs, only, time_limit_s=SUBMISSION_LIMIT_S)
     with zipfile.ZipFile(archive) as z:
         z.extractall(folder / "source")
     archive.unlink()
     config = folder / "source" / "autograder.json"
     user = STUDENT if proc_id() == 0 else f"{STUDENT}-{proc_id()}"
     config.write_text(json.dumps({**json.loads(config.read_text()), "user": user}))
+    seal_secrets(folder / "source")
+    folder.chmod(0o755)  # now the student's user may read the rest
     return folder / "source"
 
 
@@ -111,6 +125,12 @@ def grade_sealed(folder: Path, labs, only, submissions: Path, out: Path, staging
     :func:`sealed_source`, run as root on a copy, student code as an unprivileged user in
     namespaces where the repository's folders and the other submissions are empty
     (:func:`hidden`); its results.json and summary go to ``staging``."""
+    if not limits.pid_namespaces():
+        raise RuntimeError(
+            "this machine gives the grader no namespaces (unshare), so it cannot hide this "
+            "repository's solutions from the student's code: grade unsealed, as a normal "
+            "user, or on a machine that has them"
+        )
     source = sealed_source(tuple(labs), only)
     root = Path(tempfile.mkdtemp(prefix="gradebook_"))
     try:
@@ -124,6 +144,7 @@ def grade_sealed(folder: Path, labs, only, submissions: Path, out: Path, staging
             stdin=subprocess.DEVNULL,
             stdout=subprocess.DEVNULL,
             check=True,
+            timeout=SUBMISSION_LIMIT_S + 300,
         )
         staging.mkdir(parents=True, exist_ok=True)
         for name in ("results.json", "results_summary.json"):
@@ -170,6 +191,13 @@ def main(argv=None) -> int:
     except ValueError as exc:
         parser.error(str(exc))
     labs = list(dict.fromkeys(args.lab or DEFAULT_LABS))
+    closed = os.geteuid() == 0 and closed_to_others(Path(sys.prefix))
+    if closed:
+        parser.error(
+            f"grading sealed, as root, runs student code as an unprivileged user, who cannot "
+            f"reach this interpreter ({sys.prefix}): {closed} is closed to other users. Open "
+            "it (chmod o+x), or use a virtual environment that others can read"
+        )
     sandbox = dict(
         workers=args.workers, worker_memory_mb=args.worker_memory_mb, as_user=args.as_user
     )

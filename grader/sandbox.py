@@ -49,6 +49,7 @@ MAX_OUTPUT_BYTES = 20_000_000
 # are under 1 MB.
 MAX_RESULTS_BYTES = 8_000_000
 OUT_OF_TIME = "not run: the grading time ran out"
+MAX_STACK = 32  # lab functions inside one another that the grader follows
 MPI_ENV_PREFIXES = ("PMI_", "PMIX_", "OMPI_", "MPI_LOCAL", "HYDRA_", "HYDI_")
 
 
@@ -427,10 +428,11 @@ class _LabRun:
                 }
             return self._finish()
         elif "task" in text:
-            if text["task"] in self.asked:
+            if text["task"] in {t["id"] for t in self.remaining}:
                 self.current, self.stack = text["task"], []
         elif "enter" in text:
-            self.stack.append(text["enter"][:100])
+            if len(self.stack) < MAX_STACK:  # deeper than any lab calls its own functions
+                self.stack.append(text["enter"][:100])
         elif "leave" in text:
             if text["leave"] in self.stack:
                 self.stack.remove(text["leave"])

@@ -194,7 +194,7 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
     pi_old = old_policy(build_ac(case, "old_state_dict") if "old_state_dict" in case else ac, data)
     # Measured before the student's code runs: what the networks are, and what they hold.
     networks = {"pi": list(ac.pi.parameters()), "v": list(ac.v.parameters())}
-    structure = {name: (p, tuple(p.shape)) for name, p in ac.named_parameters()}
+    structure = {name: tuple(p.shape) for name, p in ac.named_parameters()}
     outputs = {}
     if task["kind"] == "loss_pi":
         given = {"data": data, "ac": ac, "pi_old": pi_old, **task}
@@ -246,22 +246,17 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
 
 
 def same_networks(ac, structure: dict, kind: str) -> None:
-    """Raise if the student's code swapped, added or removed a module or a parameter of ``ac``
-    (``structure``: each parameter and its shape, before): an update steps the parameters it
-    was given, in place, as the optimisers do."""
-    now = {name: (p, tuple(p.shape)) for name, p in ac.named_parameters()}
-    if now.keys() != structure.keys() or any(
-        now[k][0] is not structure[k][0] or now[k][1] != structure[k][1] for k in now
-    ):
-        changed = sorted(
-            set(now) ^ set(structure)
-            | {k for k in set(now) & set(structure) if now[k][0] is not structure[k][0]}
-        )
+    """Raise if the student's code removed a parameter of ``ac`` or changed its shape
+    (``structure``: each parameter's shape, before). A module added beside them (an old
+    policy kept on ``ac``) is no harm: only the parameters the reference has are judged."""
+    now = {name: tuple(p.shape) for name, p in ac.named_parameters()}
+    changed = sorted(k for k, shape in structure.items() if now.get(k) != shape)
+    if changed:
         what = "update_rule" if kind == "update" else "your function"
         raise BadOutputError(
-            f"{what} replaced, added or removed parameters of the actor-critic "
-            f"({', '.join(changed[:4]) or 'their shapes changed'}); change the parameters in "
-            "place (the optimisers' step, or p.copy_(...)), never the modules"
+            f"{what} removed parameters of the actor-critic or changed their shapes "
+            f"({', '.join(changed[:4])}); change the parameters' values in place (the "
+            "optimisers' step, or p.copy_(...)), never the modules"
         )
 
 

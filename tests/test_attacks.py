@@ -284,3 +284,85 @@ def test_the_gradebook_not_as_root_says_it_is_unsealed(tmp_path, monkeypatch):
     assert gradebook.main([str(tmp_path / "subs"), "--out", str(out), "--only", "numbers",
                            "--lab", "vpg"]) == 0  # fmt: skip
     assert UNSEALED in json.loads((out / "bob" / "results.json").read_text())["output"]
+
+
+# -- what the reviewers found ------------------------------------------------------------------
+
+# Inside a task: point the grader at a task already answered, bury it in unmatched "enter"
+# records, and spin, so that each worker that replaces this one fails the same answered task
+# again; and, unbounded, make every record cost a walk of a long stack.
+RESTART_FOREVER = """
+import json as _json, sys as _sys
+
+def loss_v_fn(data, ac):
+    with open(_sys.argv[4], "a") as f:
+        f.write(_json.dumps({"task": "pi:discrete"}) + "\\n")
+        for _ in range(20_000):
+            f.write('{"enter": "x"}\\n')
+        f.write('{"leave": "y"}\\n' * 20_000)
+    while True:
+        pass
+"""
+
+
+def test_a_task_that_forges_where_the_worker_is_fails_once_and_the_rest_run(tmp_path):
+    from grader.labs import TASKS
+    from grader.sandbox import run_tasks
+
+    source = (ROOT / "solutions" / "vpg.py").read_text()
+    (tmp_path / "vpg.py").write_text(source + RESTART_FOREVER)
+    tasks = [TASKS["vpg"][t] for t in ("pi:discrete", "v:discrete", "v:box")]
+    results = run_tasks("vpg", str(tmp_path / "vpg.py"), tasks, timeout_s=3)
+    assert "outputs" in results["pi:discrete"], results["pi:discrete"]
+    assert "longer than" in results["v:discrete"]["error"]
+    # Each task fails at most once: the forged records cost a deadline, never a loop.
+    assert "error" in results["v:box"]
+
+
+def test_numbers_no_float_can_hold_are_read_not_raised():
+    from grader.forms import Bad, conform_results
+
+    form = {"dict": {"loss": {"dict": {"value": "number"}}, "vector": {"numbers": 2}}}
+    huge = {"id": "t", "outputs": {"loss": {"value": 10**400}, "vector": [1, -(10**400)]}}
+    (out,) = conform_results({"t": huge}, {"t": form}).values()
+    assert out["outputs"]["loss"]["value"] == float("inf")
+    assert out["outputs"]["vector"][1] == -float("inf")
+    deep = {"id": "t", "outputs": {"loss": {"value": [[[]]]}, "vector": "x"}}
+    (out,) = conform_results({"t": deep}, {"t": form}).values()
+    assert isinstance(out["outputs"]["vector"], Bad)
+
+
+def test_only_curves_still_counts_a_curve_only_where_the_update_passes(tmp_path, monkeypatch):
+    from grader import grade as grading
+
+    (tmp_path / "vpg.py").write_text((ROOT / "labs" / "vpg.py").read_text() + CONTROLLER)
+
+    def every_curve_passes(folder, labs, envs=None, progress=None, **kwargs):
+        return {c.name: (True, "learning score 500.0") for c in grading.CURVE_CHECKS
+                if c.lab in labs}  # fmt: skip
+
+    monkeypatch.setattr(grading, "grade_curves", every_curve_passes)
+    graded = grading.grade(tmp_path, labs=["vpg"], only="curves")
+    assert graded and all("/curve/" in g.check.name for g in graded)  # the update is not shown
+    assert not any(g.result.passed for g in graded), [g.result.message for g in graded]
+
+
+def test_an_update_that_keeps_a_module_on_the_actor_critic_still_scores(tmp_path):
+    """Keeping the old policy on ``ac`` (a correct habit of some styles) adds parameters
+    the reference does not have: only the reference's are judged."""
+    from grader.grade import grade
+
+    source = (
+        (ROOT / "solutions" / "vpg.py")
+        .read_text()
+        .replace(
+            "    ### BEGIN SOLUTION\n    pi_optimizer.zero_grad()\n",
+            "    ### BEGIN SOLUTION\n    import copy\n    ac.pi_old = copy.deepcopy(ac.pi)\n"
+            "    pi_optimizer.zero_grad()\n",
+            1,
+        )
+    )
+    assert "ac.pi_old" in source
+    (tmp_path / "vpg.py").write_text(source)
+    graded = grade(tmp_path, labs=["vpg"], only="numbers")
+    assert all(g.result.passed for g in graded), [g.result.message for g in graded]

@@ -387,6 +387,7 @@ def test_cli_default_labs_repeatable_lab_and_output_under_data(tmp_path):
     )  # fmt: skip
     report = json.loads((tmp_path / "data" / "grader" / "results.json").read_text())
     assert {t["name"].split("/")[0] for t in report["tests"]} == set(DEFAULT_LABS)
+    assert "unsealed" in report["output"]  # another's code, in the grader's sight
     assert result.stderr.startswith(f"{', '.join(DEFAULT_LABS)}: ")
     assert "numbers checks" in result.stderr
     assert (tmp_path / "data" / "grader" / "results.json").is_file()
