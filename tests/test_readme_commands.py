@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from .helpers import ROOT, script_env
+from .helpers import ROOT, as_the_student, script_env
 
 READMES = ["README.md", "grader/README.md", "results/README.md", "results/lab_sheet/README.md"]
 CACHES = shutil.ignore_patterns("__pycache__", ".pytest_cache", ".ruff_cache", "*.egg-info")
@@ -119,6 +119,7 @@ def test_every_readme_has_commands():
 
 
 @pytest.mark.slow
+@as_the_student  # the gradebook, run as root, grades sealed, as the autograder's user
 @pytest.mark.parametrize("readme", READMES)
 def test_every_readme_command_runs_as_written(readme, tmp_path):
     copy = tmp_path / "repo"
