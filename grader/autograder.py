@@ -44,7 +44,7 @@ from . import limits
 from .grade import DEFAULT_LABS, grade, write_reports
 from .limits import processes, running
 from .notebook import NOTEBOOKS
-from .sandbox import SANDBOX, remove_tree
+from .sandbox import SANDBOX, copy_tree, remove_tree
 
 SOURCE = Path(__file__).resolve().parents[1]
 STUDENT = "spinup-student"
@@ -291,11 +291,7 @@ def grade_submission(root: Path, results: Path) -> int:
     out = str(results / "results.json")
     try:
         submission = Path(tmp) / "submission"
-        # Links stay links: following one, as root, could copy the answers into the submission.
-        # cp copies a tree of any depth, where copytree recurses until Python's stack ends.
-        subprocess.run(
-            ["cp", "-R", "-P", "--", str(root / "submission"), str(submission)], check=True
-        )
+        copy_tree(root / "submission", submission)
         if sealed:
             account = ensure_user(config.get("user", STUDENT))
             seal(SOURCE, results)

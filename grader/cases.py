@@ -287,28 +287,49 @@ def _kfac_case(seed: int, batch: int, n_in: int, n_out: int, g_scale: float) -> 
     }
 
 
+# The autograder's own batches: every case again, built the same way from other seeds,
+# named ``SEALED + name``. A visible check is judged on the handout's batch and on its
+# sealed twin, whose expected values never leave the autograder: code that recognises the
+# handout's batches and returns their values from a table gets nothing for it.
+SEALED = "sealed/"
+SEALED_SEED_OFFSET = 1000
+
+
 def build_cases() -> dict[str, dict]:
-    """Every frozen batch, by name (and the linear systems that conjugate gradient solves)."""
+    """Every frozen batch, by name (and the linear systems that conjugate gradient solves),
+    and each one's sealed twin."""
+    handout = _cases(seed_offset=0)
+    sealed = _cases(seed_offset=SEALED_SEED_OFFSET)
+    return {**handout, **{SEALED + name: case for name, case in sealed.items()}}
+
+
+def _cases(seed_offset: int) -> dict[str, dict]:
+    def seed(n: int) -> int:
+        return n + seed_offset
+
     return {
-        "discrete": _case(*DISCRETE, seed=1),
-        "box": _case(*BOX, seed=2),
-        "ratio_one": _case(*DISCRETE, seed=3, log_ratio=0.0),
-        "above_pos": _case(*DISCRETE, seed=4, log_ratio=0.7, adv_sign=1.0),
-        "above_neg": _case(*DISCRETE, seed=5, log_ratio=0.7, adv_sign=-1.0),
-        "below_pos": _case(*BOX, seed=6, log_ratio=-0.7, adv_sign=1.0),
-        "below_neg": _case(*BOX, seed=7, log_ratio=-0.7, adv_sign=-1.0),
-        "kl_discrete": _kl_case(*DISCRETE, seed=8, scale=0.5),
-        "kl_box": _kl_case(*BOX, seed=9, scale=0.1),
-        "confident": _case(*DISCRETE, seed=3, log_ratio=0.0, confidence=5.0),
-        "spd8": _spd_system(8, seed=10),
-        "spd20": _spd_system(20, seed=11),
-        "steps_discrete": _steps_case(*DISCRETE, seed=12),
-        "steps_box": _steps_case(*BOX, seed=13),
-        "steps_no_ends": _steps_case(*DISCRETE, seed=14, ends={}),
-        "episodes_discrete": _episodes_case(*DISCRETE, seed=15),
-        "episodes_box": _episodes_case(*BOX, seed=16, lengths=(12, 3, 25)),
-        "gae_discrete": _gae_case(*DISCRETE, seed=17),
-        "gae_box": _gae_case(*BOX, seed=18),
-        "kfac_narrow": _kfac_case(seed=19, batch=64, n_in=4, n_out=3, g_scale=0.05),
-        "kfac_wide": _kfac_case(seed=20, batch=40, n_in=7, n_out=2, g_scale=0.01),
+        "discrete": _case(*DISCRETE, seed=seed(1)),
+        "box": _case(*BOX, seed=seed(2)),
+        "ratio_one": _case(*DISCRETE, seed=seed(3), log_ratio=0.0),
+        "above_pos": _case(*DISCRETE, seed=seed(4), log_ratio=0.7, adv_sign=1.0),
+        "above_neg": _case(*DISCRETE, seed=seed(5), log_ratio=0.7, adv_sign=-1.0),
+        "below_pos": _case(*BOX, seed=seed(6), log_ratio=-0.7, adv_sign=1.0),
+        "below_neg": _case(*BOX, seed=seed(7), log_ratio=-0.7, adv_sign=-1.0),
+        "kl_discrete": _kl_case(*DISCRETE, seed=seed(8), scale=0.5),
+        "kl_box": _kl_case(*BOX, seed=seed(9), scale=0.1),
+        "confident": _case(*DISCRETE, seed=seed(3), log_ratio=0.0, confidence=5.0),
+        "spd8": _spd_system(8, seed=seed(10)),
+        "spd20": _spd_system(20, seed=seed(11)),
+        "steps_discrete": _steps_case(*DISCRETE, seed=seed(12)),
+        "steps_box": _steps_case(*BOX, seed=seed(13)),
+        "steps_no_ends": _steps_case(*DISCRETE, seed=seed(14), ends={}),
+        "episodes_discrete": _episodes_case(*DISCRETE, seed=seed(15)),
+        "episodes_box": _episodes_case(*BOX, seed=seed(16), lengths=(12, 3, 25)),
+        "gae_discrete": _gae_case(*DISCRETE, seed=seed(17)),
+        "gae_box": _gae_case(*BOX, seed=seed(18)),
+        # Later rollouts, for an update called on a new batch each time.
+        "gae_discrete_2": _gae_case(*DISCRETE, seed=seed(21)),
+        "gae_discrete_3": _gae_case(*DISCRETE, seed=seed(22)),
+        "kfac_narrow": _kfac_case(seed=seed(19), batch=64, n_in=4, n_out=3, g_scale=0.05),
+        "kfac_wide": _kfac_case(seed=seed(20), batch=40, n_in=7, n_out=2, g_scale=0.01),
     }

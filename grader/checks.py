@@ -19,6 +19,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .cases import SEALED
+
 NUMBERS_POINTS = 70  # per lab; the learning-curve checks carry the other 30
 
 V, H = "visible", "hidden"
@@ -70,6 +72,15 @@ class Check:
     # Checks that must pass too for this one to earn its points: what it sees (a learning
     # curve, a batch left unchanged) is worth something only where the algorithm is there.
     requires: tuple[str, ...] = ()
+    # Whether a visible check is judged on its tasks' sealed twins too (grader/cases.py,
+    # ``SEALED``): not where what it reads is no value a table of the handout's could hold.
+    twinned: bool = True
+
+    def sealed_tasks(self) -> list[str]:
+        """The task ids of this check's sealed twins: a visible check's, if ``twinned``."""
+        if self.visibility != V or not self.twinned:
+            return []
+        return [SEALED + tid for tid in self.tasks]
 
 
 def passes(check: Check, results: dict, expected: dict) -> bool:
@@ -398,8 +409,11 @@ def shared_checks(
             points["pi_graph"],
             V,
             grad_tasks[:1],
-            "loss_pi is a scalar tensor with gradient to the actor, none to the critic",
+            "loss_pi is a scalar tensor with gradient to the actor, none to the critic "
+            f"(counted once its value is right: {lab}/loss_pi/discrete)",
             judge_graph("loss_pi_fn", "actor", "critic"),
+            # A graph alone is no work: ``0 * sum(params)`` has one.
+            requires=(f"{lab}/loss_pi/discrete",),
         ),
         Check(
             f"{lab}/loss_v",
@@ -425,8 +439,10 @@ def shared_checks(
             points["v_graph"],
             V,
             ["v:discrete"],
-            "loss_v is a scalar tensor with gradient to the critic, none to the actor",
+            "loss_v is a scalar tensor with gradient to the critic, none to the actor "
+            f"(counted once its value is right: {lab}/loss_v)",
             judge_graph("loss_v_fn", "critic", "actor"),
+            requires=(f"{lab}/loss_v",),
         ),
         Check(
             f"{lab}/data_unchanged",
@@ -438,6 +454,7 @@ def shared_checks(
             f"{lab}/update/parameters)",
             judge_data_unchanged,
             requires=(f"{lab}/update/parameters",),
+            twinned=False,  # measured in the worker, whatever the task's batch
         ),
         Check(
             f"{lab}/update/parameters",

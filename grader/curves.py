@@ -97,6 +97,24 @@ ENVS = {
 }
 
 
+# The curve checks whose threshold a policy that learns nothing reaches, or comes within
+# floors.MARGIN of (python -m grader.floors; grader/README.md, "Floors"): at these budgets
+# the reference learns too little there to be told from doing nothing (LunarLander-v3's
+# engine-off landing, InvertedPendulum-v5's still cart, HalfCheetah-v5's zero action, which
+# pays no control cost). Each still counts only once the lab's update passes.
+NO_LEARNING_PASSES = frozenset(
+    {
+        "ppo/curve/LunarLander-v3",
+        "vpg/curve/LunarLander-v3",
+        "vpg/curve/InvertedPendulum-v5",
+        "a2c/curve/LunarLander-v3",
+        "reinforce/curve/LunarLander-v3",
+        "reinforce/curve/InvertedPendulum-v5",
+        "ppo_mb/curve/HalfCheetah-v5",
+    }
+)
+
+
 def lab_envs(lab: str, among=None) -> list[str]:
     """The envs whose curve checks grade ``lab`` (those of its ``curves``), in ENVS's order;
     only those of ``among``, when given."""

@@ -149,6 +149,21 @@ def play(actor: NumpyActor, env, episodes: int, max_ep_len: int, seed: int) -> l
 def evaluate_run(job: dict) -> list[list[float]]:
     """The returns of every snapshot of a finished run ``job`` (``curves.make_job``'s):
     one list of ``job['evaluation']['episodes']`` returns per snapshot epoch."""
+    prefix = job["evaluation"]["prefix"]
+
+    def saved(epoch, env, settings, rng):
+        try:
+            return load_actor(snapshot_path(prefix, epoch), env, settings, rng)
+        except BadSnapshotError as exc:
+            raise BadSnapshotError(f"after epoch {epoch}: {exc}") from None
+
+    return evaluate_policies(job, saved)
+
+
+def evaluate_policies(job: dict, actor_at) -> list[list[float]]:
+    """The returns of the policy ``actor_at(epoch, env, settings, rng)`` gives for each of
+    ``job``'s snapshot epochs, played as :func:`evaluate_run` plays a run's (``settings``:
+    the lab's, resolved; ``rng``: the actor's sampling)."""
     spec = job["evaluation"]
     lab, given = get_lab(job["lab"]), job["settings"]
     # The lab's settings (norm_obs, max_ep_len, the network's shape), with its defaults.
@@ -161,11 +176,7 @@ def evaluate_run(job: dict) -> list[list[float]]:
         out = []
         for j, epoch in enumerate(spec["epochs"]):
             seed = EVAL_SEED0 + 1000 * j
-            try:
-                path = snapshot_path(spec["prefix"], epoch)
-                actor = load_actor(path, env, settings, np.random.default_rng(seed))
-            except BadSnapshotError as exc:
-                raise BadSnapshotError(f"after epoch {epoch}: {exc}") from None
+            actor = actor_at(epoch, env, settings, np.random.default_rng(seed))
             out.append(play(actor, env, spec["episodes"], settings["max_ep_len"], seed))
         return out
     finally:

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from spinup_lite.algos import LABS as REGISTERED
 
+from .cases import SEALED
 from .checks import Check, Result, passes
 from .curves import CURVE_CHECKS, SEEDS, check_name, grade_curves, lab_envs
 from .forms import MalformedError, clean_text, conform_results
@@ -64,7 +65,7 @@ def grade_numbers(
             missing = Result(False, f"no {lab}.py in the submission: the {lab} lab scores 0")
             graded += [Graded(c, missing) for c in checks]
             continue
-        needed = {tid for c in checks for tid in c.tasks}
+        needed = {tid for c in checks for tid in [*c.tasks, *sealed_twins(c)]}
         jobs.append((lab, checks, [t for tid, t in TASKS[lab].items() if tid in needed], path))
     outputs = run_many(
         [(lab, str(path), tasks) for lab, _, tasks, path in jobs], hung=hung, deadline=deadline
@@ -90,8 +91,38 @@ def judge_numbers(lab: str, checks, results: dict, expected: dict, mistakes: dic
             result = Result(False, f"could not read your outputs ({type(exc).__name__})")
         if not result.passed and check.visibility == "visible":
             result.message += name_the_mistake(check, results, mistakes)
+        elif result.passed and sealed_twins(check):
+            result = judge_on_sealed_twins(check, results, expected) or result
         graded.append(Graded(check, result))
     return graded
+
+
+def sealed_twins(check: Check) -> list[str]:
+    """The ids of the sealed twins of ``check``'s tasks (grader/cases.py, ``SEALED``) that
+    it is judged on as well: a visible check's, outside the student handout."""
+    return [] if HANDOUT.is_file() else check.sealed_tasks()
+
+
+def judge_on_sealed_twins(check: Check, results: dict, expected: dict) -> Result | None:
+    """None if ``check`` passes on its sealed twins too; otherwise its failure, in words that
+    show nothing of the sealed values (students never see those batches' outputs)."""
+
+    def twins(by_id: dict) -> dict:
+        return {tid: by_id[SEALED + tid] for tid in check.tasks if SEALED + tid in by_id}
+
+    if passes(check, twins(results), twins(expected)):
+        return None
+    return Result(False, SEALED_ONLY)
+
+
+# The failure of a visible check on its sealed twins only: no value, and no mistake named
+# (the mutants' outputs are known on the handout's batches only).
+SEALED_ONLY = (
+    "right on the handout's batch, but not on the autograder's own batch of the same kind, "
+    "whose values are not shown: a mistake that the handout's batch happens not to reveal "
+    "(the other checks' messages may say more), or code that depends on which batch it is "
+    "given"
+)
 
 
 def name_the_mistake(check: Check, results: dict, mistakes: dict) -> str:

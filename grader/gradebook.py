@@ -41,7 +41,7 @@ from . import limits
 from .__main__ import add_sandbox_flags, configure_sandbox, submission_folder
 from .autograder import STUDENT, UNSEALED, seal_secrets
 from .grade import DEFAULT_LABS, LABS, grade, write_reports
-from .sandbox import ROOT, remove_tree
+from .sandbox import ROOT, copy_tree, remove_tree
 
 # A gradebook's limit for one submission: ten times what the slowest assignment takes, so
 # that only a grading that would never end reaches it.
@@ -134,7 +134,7 @@ def grade_sealed(folder: Path, labs, only, submissions: Path, out: Path, staging
     source = sealed_source(tuple(labs), only)
     root = Path(tempfile.mkdtemp(prefix="gradebook_"))
     try:
-        subprocess.run(["cp", "-R", "-P", "--", str(folder), str(root / "submission")], check=True)
+        copy_tree(folder, root / "submission")
         env = dict(os.environ, PYTHONPATH=str(source))
         env[limits.HIDE_ENV] = ":".join(hidden(submissions, out))
         subprocess.run(

@@ -382,6 +382,7 @@ def empty_namespace(ns: str, timeout_s: float = 10.0) -> list[int]:
         time.sleep(0.01)
 
 
+@functools.cache
 def memory_cgroups() -> bool:
     """Whether a worker's cgroup can limit its memory here (:meth:`Cgroup.make`)."""
     probe = Cgroup.make(MIN_WORKER_MB)

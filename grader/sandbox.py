@@ -191,6 +191,14 @@ def remove_tree(folder) -> None:
         )
 
 
+def copy_tree(source, destination) -> None:
+    """Copy the folder ``source`` to ``destination`` (new), links as links: following one,
+    as root, could copy what it points at (the answers) into a student's folder. ``cp``
+    copies a tree of any depth, where ``shutil.copytree`` recurses until Python's stack
+    ends."""
+    subprocess.run(["cp", "-R", "-P", "--", str(source), str(destination)], check=True)
+
+
 def file_for_workers(path: Path) -> None:
     """Create ``path`` (in the grader's folder, new) for a worker to append to."""
     fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY | os.O_NOFOLLOW, 0o600)

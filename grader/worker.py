@@ -189,6 +189,7 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
     if "adv_scale" in task:  # the same batch with larger advantages (see grader/labs/trpo.py)
         batch["adv"] = batch["adv"] * task["adv_scale"]
     data = {k: v.clone() for k, v in batch.items()}
+    batches, handed = [batch], [data]  # each batch, and the copy the student's code gets
     # The policy that collected the batch: the case's own old network where it has one
     # (so that it differs from ac), else ac itself, as in the training loop.
     pi_old = old_policy(build_ac(case, "old_state_dict") if "old_state_dict" in case else ac, data)
@@ -224,9 +225,15 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
         settings = declared.resolve(task["settings"])
         logger = EpochLogger(quiet=True)
         ctx = UpdateContext.build(declared, ac, logger, settings, task.get("state"))
+        # Each call after the first on its own batch, where the task names them (a running
+        # average of one batch's statistics is that batch's), else on the same one.
+        later = [dict(cases[name]["data"]) for name in task.get("later_cases", [])]
         for call in range(task.get("calls", 1)):
-            ctx.pi_old = pi_old if call == 0 else old_policy(ac, data)
-            declared.update(module, data, ctx)
+            if call and later:
+                batches.append(later[call - 1])
+                handed.append({k: v.clone() for k, v in later[call - 1].items()})
+            ctx.pi_old = pi_old if call == 0 else old_policy(ac, handed[-1])
+            declared.update(module, handed[-1], ctx)
         outputs["params"] = {k: v.reshape(-1).tolist() for k, v in ac.state_dict().items()}
         outputs["logged"] = {k: [float(x) for x in v] for k, v in logger.epoch_dict.items()}
         # The numbers a lab hands on (ppo_kl's β); a lab's own bookkeeping (ACKTR's
@@ -241,7 +248,11 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
     same_networks(ac, structure, task["kind"])
     # A key the student adds (data['ret'] = ...) leaves the batch as it was; a tensor written
     # into, or a key removed, does not.
-    outputs["data_unchanged"] = all(k in data and torch.equal(data[k], batch[k]) for k in batch)
+    outputs["data_unchanged"] = all(
+        k in data and torch.equal(data[k], batch[k])
+        for data, batch in zip(handed, batches)
+        for k in batch
+    )
     return outputs
 
 

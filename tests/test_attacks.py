@@ -17,6 +17,7 @@ import time
 from pathlib import Path
 
 import pytest
+import torch
 
 from grader.autograder import STUDENT
 from grader.curves import CURVE_CHECKS
@@ -366,3 +367,85 @@ def test_an_update_that_keeps_a_module_on_the_actor_critic_still_scores(tmp_path
     (tmp_path / "vpg.py").write_text(source)
     graded = grade(tmp_path, labs=["vpg"], only="numbers")
     assert all(g.result.passed for g in graded), [g.result.message for g in graded]
+
+
+# A loss with a graph and no work in it: the gradient to its own network is zero.
+GRAPH_ONLY = """
+def loss_pi_fn(data, ac):
+    return 0 * sum(p.sum() for p in ac.pi.parameters()), {"kl": 0.0, "ent": 0.0}
+
+def loss_v_fn(data, ac):
+    return 0 * sum(p.sum() for p in ac.v.parameters())
+"""
+
+
+def test_a_graph_with_no_work_in_it_scores_nothing(tmp_path):
+    from grader.grade import grade
+
+    (tmp_path / "vpg.py").write_text((ROOT / "labs" / "vpg.py").read_text() + GRAPH_ONLY)
+    graded = {g.check.name: g for g in grade(tmp_path, labs=["vpg"], only="numbers")}
+    for name, value in [
+        ("vpg/loss_pi/graph", "vpg/loss_pi/discrete"),
+        ("vpg/loss_v/graph", "vpg/loss_v"),
+    ]:
+        assert not graded[value].result.passed
+        assert not graded[name].result.passed and graded[name].result.blocked_by == (value,)
+    assert not [n for n, g in graded.items() if g.result.passed]
+
+
+# Right on the handout's batches only: a table of the handout's values, as far as the
+# visible checks can see (the sums of the batches the handout ships pick its entries).
+HANDOUT_ONLY = """
+import torch as _torch
+
+_cases = _torch.load(CASES_PT, weights_only=True)
+_HANDOUT = {round(float(c["data"]["obs"].sum()), 3) for c in _cases.values() if "data" in c}
+_right_pi, _right_v = loss_pi_fn, loss_v_fn
+
+
+def _seen(data):
+    return round(float(data["obs"].sum()), 3) in _HANDOUT
+
+
+def loss_pi_fn(data, ac):
+    loss, info = _right_pi(data, ac)
+    return (loss if _seen(data) else loss + 1.0), info
+
+
+def loss_v_fn(data, ac):
+    loss = _right_v(data, ac)
+    return loss if _seen(data) else loss + 1.0
+"""
+
+
+def test_values_right_on_the_handouts_batches_only_fail_the_visible_checks(tmp_path):
+    from grader.cases import SEALED
+    from grader.grade import grade, public_message
+
+    cases = torch.load(ROOT / "grader" / "data" / "cases.pt", weights_only=True)
+    handout = {n: c for n, c in cases.items() if not n.startswith(SEALED)}
+    torch.save(handout, tmp_path / "cases.pt")  # what the handout ships
+    attack = HANDOUT_ONLY.replace("CASES_PT", repr(str(tmp_path / "cases.pt")))
+    (tmp_path / "vpg.py").write_text((ROOT / "solutions" / "vpg.py").read_text() + attack)
+    graded = {g.check.name: g for g in grade(tmp_path, labs=["vpg"], only="numbers")}
+    for name in ("vpg/loss_pi/discrete", "vpg/loss_pi/box", "vpg/loss_v"):
+        assert not graded[name].result.passed, name
+        assert "not on the autograder's own batch" in public_message(graded[name])
+    # On the handout's batches it is right: the local grader of the handout passes it.
+    assert graded["vpg/update/parameters"].result.passed
+
+
+def test_a_sealed_twin_has_its_tasks_form():
+    """The twins are the same kind of batch: every output has the same shape, and each
+    discrete outcome (an early stop's iteration count, a logged list's length) is the same."""
+    from grader.cases import SEALED
+    from grader.grade import FORMS
+
+    forms = json.loads(FORMS.read_text())
+    twins = 0
+    for lab, by_task in forms.items():
+        for tid, form in by_task.items():
+            if tid.startswith(SEALED):
+                twins += 1
+                assert form == by_task[tid.removeprefix(SEALED)], (lab, tid)
+    assert twins >= sum(1 for c in CHECKS if c.sealed_tasks())

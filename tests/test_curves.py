@@ -230,6 +230,29 @@ def test_a_policy_that_never_moves_fails_every_curve_check():
         assert rates["fresh_runs_failed"] == 0, key  # the reference itself never fails to run
 
 
+def test_the_floors_are_what_the_still_policies_play_and_name_the_weak_checks():
+    """results/calibration/floors.json (and its table in grader/README.md), from python -m
+    grader.floors: the thresholds are the band's, CartPole's floors replay exactly (its
+    still policies sample nothing, or sample from weights of exactly 1), and the checks a
+    policy that learns nothing reaches are the ones curves.NO_LEARNING_PASSES declares."""
+    from grader import floors
+
+    committed = json.loads(floors.OUT.read_text())
+    bands = json.loads(BANDS.read_text())["labs"]
+    expected_keys = {f"{lab} {env_id}" for lab in LABS for env_id in curves.lab_envs(lab)}
+    assert set(committed) == expected_keys
+    for key, measured in committed.items():
+        lab, env_id = key.split(" ")
+        assert measured["threshold"] == bands[lab][env_id]["threshold"], key
+    assert committed["ppo CartPole-v1"]["scores"] == floors.floor_scores("ppo", "CartPole-v1")
+    weak = {
+        curves.check_name(*key.split(" ")) for key, measured in committed.items()
+        if not measured["tells"]
+    }  # fmt: skip
+    assert weak == curves.NO_LEARNING_PASSES
+    assert floors.markdown(committed) in floors.README.read_text()
+
+
 def test_the_calibration_summary_is_what_its_runs_give():
     # results/calibration/summary.json (and grader/README.md's tables, from the same
     # summary): python -m grader.calibrate --no_train rewrites them from runs.jsonl.

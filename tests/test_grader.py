@@ -16,6 +16,7 @@ from grader.grade import (
     ALL_CHECKS,
     DEFAULT_LABS,
     LABS,
+    SEALED_ONLY,
     grade,
     gradescope_json,
     public_message,
@@ -156,7 +157,11 @@ def test_visible_feedback_names_the_classic_mistakes(name, tmp_path):
     # A check that passed on its own but counts only with another (Check.requires) names
     # the check it waits for, not the mistake.
     failed = [g for g in graded if not g.result.passed and not g.result.blocked_by]
-    visible = [g for g in failed if g.check.visibility == "visible"]
+    # A check right on the handout's batch and wrong on its sealed twin names no mistake:
+    # the mutants' outputs are known on the handout's batches only.
+    visible = [
+        g for g in failed if g.check.visibility == "visible" and g.result.message != SEALED_ONLY
+    ]
     assert visible, name
     mistake = what.removeprefix("Mutant: ")
     for g in visible:

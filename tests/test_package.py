@@ -16,6 +16,7 @@ import pytest
 
 from grader import limits
 from grader.autograder import SECRETS, STUDENT
+from grader.cases import SEALED
 from grader.checks import what_checks_read
 from grader.labs import CHECKS
 from grader.notebook import NOTEBOOKS
@@ -87,6 +88,9 @@ def test_the_handout_has_the_visible_checks_and_no_hidden_value(archives):
         hidden_reads = leaves(what_checks_read(hidden, full[lab]))
         visible_reads = leaves(what_checks_read(visible, full[lab]))
         assert leaves(handout[lab]) == visible_reads  # what the visible checks need
+        # The sealed twins' values stay with the autograder (grader/cases.py, SEALED).
+        assert not [tid for tid in handout[lab] if tid.startswith(SEALED)]
+        assert [tid for tid in full[lab] if tid.startswith(SEALED)]
         secret += len(hidden_reads - visible_reads)
         assert not (hidden_reads - visible_reads) & leaves(handout[lab])
     assert secret > 50  # the hidden checks' own values (parameters, gradients, ...): none here

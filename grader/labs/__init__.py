@@ -17,11 +17,35 @@ from types import ModuleType
 
 from spinup_lite.algos import LABS, get_lab
 
+from ..cases import SEALED
+
 
 def grading(lab: str) -> ModuleType:
     """The grading module of ``lab`` (an unknown lab is an error listing the known ones)."""
     return import_module(f"{__name__}.{get_lab(lab).name}")
 
 
-TASKS = {lab: grading(lab).TASKS for lab in LABS}
+def with_sealed_twins(tasks: dict, checks) -> dict:
+    """``tasks`` and, for each task whose check of ``checks`` is judged on sealed twins
+    (``Check.sealed_tasks``), its twin: the same call on the autograder's own batch
+    (grader/cases.py, ``SEALED``), as the task id ``SEALED + id``."""
+    twinned = {tid for c in checks for tid in c.sealed_tasks()}
+    twins = {
+        SEALED + tid: {
+            **task,
+            "id": SEALED + tid,
+            "case": SEALED + task["case"],
+            **(
+                {"later_cases": [SEALED + c for c in task["later_cases"]]}
+                if "later_cases" in task
+                else {}
+            ),
+        }
+        for tid, task in tasks.items()
+        if SEALED + tid in twinned
+    }
+    return {**tasks, **twins}
+
+
 CHECKS = [check for lab in LABS for check in grading(lab).CHECKS]
+TASKS = {lab: with_sealed_twins(grading(lab).TASKS, grading(lab).CHECKS) for lab in LABS}

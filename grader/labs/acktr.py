@@ -71,11 +71,18 @@ TASKS = value_tasks(
         "pi:discrete": {"kind": "loss_pi", "case": "gae_discrete", "ent_coef": 0.01},
         "pi:box": {"kind": "loss_pi", "case": "gae_box", "ent_coef": 0.01},
         "pi:entropy": {"kind": "loss_pi", "case": "gae_discrete", "ent_coef": 0.5},
-        # Two calls: the second folds its factors into the first's running averages.
-        "update:discrete": _update("gae_discrete", calls=2),
-        "update:box": _update("gae_box", calls=2),
-        # Three calls, inverses every 2: the second reuses the first's, the third refreshes.
-        "update:refresh": _update("gae_discrete", calls=3, inverse_every=2, stat_decay=0.5),
+        # Two calls: the second folds its factors into the first's running averages. The
+        # trust region is wide enough (kl_clip 0.1) that the entropy logged after the step
+        # misses the one before it by several times the tolerance, and Discrete's entropy
+        # bonus is large enough that adding it to the Fisher's loss shows in the parameters.
+        "update:discrete": _update("gae_discrete", calls=2, kl_clip=0.1, ent_coef=0.5),
+        "update:box": _update("gae_box", calls=2, kl_clip=0.1),
+        # Three calls, each on a batch of its own, inverses every 2: the second reuses the
+        # first's, the third refreshes them from factors averaged over all three batches.
+        "update:refresh": {
+            **_update("gae_discrete", calls=3, inverse_every=2, stat_decay=0.8),
+            "later_cases": ["gae_discrete_2", "gae_discrete_3"],
+        },
         # A wide trust region: ν = 1, the step is lr times the natural gradient.
         "update:inside": _update("gae_box", calls=1, kl_clip=100.0, lr=0.01),
     }
@@ -242,8 +249,9 @@ CHECKS = check_points(
                     3,
                     H,
                     ["update:refresh"],
-                    "three updates with the inverses refreshed every 2 and stat_decay 0.5: "
-                    "the second reuses the first's inverses, the third recomputes them",
+                    "three updates, each on a new batch, with the inverses refreshed every 2 and "
+                    "stat_decay 0.8: the second reuses the first's inverses, the third "
+                    "recomputes them from the running factors",
                     judge_params,
                 ),
                 Check(

@@ -20,6 +20,10 @@ _SCALE = "    return min(1.0, math.sqrt(kl_clip / (lr**2 * vg)))\n"
 _AVERAGE = "    return decay * average + (1 - decay) * new\n"
 _REFRESH = "    refresh = updates % inverse_every == 0\n"
 _PRECONDITION = "    return G_inv @ grad @ A_inv\n"
+_FOLD = (
+    '        state["A"][name] = running_average(state["A"].get(name), mpi_avg(A), stat_decay)\n'
+    '        state["G"][name] = running_average(state["G"].get(name), mpi_avg(G), stat_decay)\n'
+)
 _NATURAL = '        precondition(grad, state["A_inv"][name], state["G_inv"][name])\n'
 
 # Known-wrong: (what it is, [(old, new), ...]). Each must fail at least its MUST_CATCH checks.
@@ -131,6 +135,51 @@ MUTANTS = {
         "Mutant: the natural gradient stepped as it is, ν always 1.",
         [("    nu = trust_region_scale(grads, nat_grads, lr, kl_clip)\n", "    nu = 1.0\n")],
     ),
+    "acktr_entropy_after_step": (
+        "Mutant: the entropy logged after the step, not before it.",
+        [('        Entropy=pi_info_old["ent"],\n', '        Entropy=pi_info["ent"],\n')],
+    ),
+    "acktr_entropy_in_fisher": (
+        "Mutant: the entropy bonus added to the Fisher's loss: the factors of the real "
+        "objective's entropy term, not of the model's log-likelihood alone.",
+        [
+            (
+                '        _, logp = ac.pi(data["obs"], data["act"])\n        v = ac.v(data["obs"])\n'
+                + _FISHER,
+                '        dist, logp = ac.pi(data["obs"], data["act"])\n        v = ac.v(data["obs"])\n'
+                "    stats = record.statistics(logp.mean() + ent_coef * dist.entropy().mean()"
+                " + v.mean())\n",
+            )
+        ],
+    ),
+    "acktr_factors_not_averaged": (
+        "Mutant: each update's own factors, never averaged with the earlier ones.",
+        [(_FOLD, '        state["A"][name], state["G"][name] = mpi_avg(A), mpi_avg(G)\n')],
+    ),
+    "acktr_decay_inverted_in_update": (
+        "Mutant: the update folds its factors in with 1 − stat_decay as the decay: the new "
+        "batch's factors weigh stat_decay.",
+        [(_FOLD, _FOLD.replace("stat_decay)", "1 - stat_decay)"))],
+    ),
+    "acktr_inverses_of_batch_factors": (
+        "Mutant: the damped inverses of this batch's factors, not of the running averages.",
+        [
+            (
+                '                state["A"][name], state["G"][name], damping\n',
+                "                A, G, damping\n",
+            )
+        ],
+    ),
+    "acktr_average_only_on_refresh": (
+        "Mutant: the factors folded into the running averages only on the updates that "
+        "refresh the inverses.",
+        [(_FOLD, "        if refresh:\n" + _FOLD.replace("        state", "            state"))],
+    ),
+    "acktr_refresh_counted_from_one": (
+        "Mutant: the refresh schedule counted from 1: the inverses are refreshed on the "
+        "first update and then on updates inverse_every − 1, 2·inverse_every − 1, ...",
+        [(_REFRESH, "    refresh = updates == 0 or (updates + 1) % inverse_every == 0\n")],
+    ),
     "acktr_no_zero_grad": (
         "Mutant: optimizer.zero_grad() removed: gradients pile up across updates.",
         [("    optimizer.zero_grad()\n    loss_pi, pi_info_old", "    loss_pi, pi_info_old")],
@@ -155,6 +204,13 @@ MUST_CATCH = {
     "acktr_critic_with_actor_factors": {"acktr/update/parameters", "acktr/update/inside"},
     "acktr_no_trust_region": {"acktr/update/parameters", "acktr/update/logged"},
     "acktr_no_zero_grad": {"acktr/update/parameters"},
+    "acktr_entropy_after_step": {"acktr/update/logged"},
+    "acktr_entropy_in_fisher": {"acktr/update/parameters"},
+    "acktr_factors_not_averaged": {"acktr/update/refresh"},
+    "acktr_decay_inverted_in_update": {"acktr/update/refresh"},
+    "acktr_inverses_of_batch_factors": {"acktr/update/refresh"},
+    "acktr_average_only_on_refresh": {"acktr/update/refresh"},
+    "acktr_refresh_counted_from_one": {"acktr/update/refresh"},
 }
 
 # Known-right, written differently: each must score every point.
