@@ -22,6 +22,8 @@ from gymnasium import spaces
 from spinup_lite.actor_critic import MLPActorCritic
 from spinup_lite.checkpoint import space_from_dict, space_to_dict
 
+from .checks import SEALED
+
 N = 256  # samples per batch
 
 # The precision the numbers checks run in. Cases are stored in float32 (the training loop's
@@ -288,10 +290,7 @@ def _kfac_case(seed: int, batch: int, n_in: int, n_out: int, g_scale: float) -> 
 
 
 # The autograder's own batches: every case again, built the same way from other seeds,
-# named ``SEALED + name``. A visible check is judged on the handout's batch and on its
-# sealed twin, whose expected values never leave the autograder: code that recognises the
-# handout's batches and returns their values from a table gets nothing for it.
-SEALED = "sealed/"
+# named ``SEALED + name`` (grader/checks.py).
 SEALED_SEED_OFFSET = 1000
 
 

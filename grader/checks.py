@@ -19,7 +19,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .cases import SEALED
+# The prefix of the sealed twins' names (grader/cases.py builds them): every case again, from
+# other seeds. A visible check is judged on the handout's batch and on its sealed twin,
+# whose expected values never leave the autograder: code that recognises the handout's
+# batches and returns their values from a table gets nothing for it. (Here, not in cases.py,
+# which needs torch: the grader's own process never imports it.)
+SEALED = "sealed/"
 
 NUMBERS_POINTS = 70  # per lab; the learning-curve checks carry the other 30
 
@@ -75,6 +80,12 @@ class Check:
     # Whether a visible check is judged on its tasks' sealed twins too (grader/cases.py,
     # ``SEALED``): not where what it reads is no value a table of the handout's could hold.
     twinned: bool = True
+
+    def description(self) -> str:
+        """What the check verifies, and the checks it counts only with (``requires``)."""
+        if not self.requires:
+            return self.verifies
+        return f"{self.verifies} (counted once {' and '.join(self.requires)} passes)"
 
     def sealed_tasks(self) -> list[str]:
         """The task ids of this check's sealed twins: a visible check's, if ``twinned``."""
@@ -409,8 +420,7 @@ def shared_checks(
             points["pi_graph"],
             V,
             grad_tasks[:1],
-            "loss_pi is a scalar tensor with gradient to the actor, none to the critic "
-            f"(counted once its value is right: {lab}/loss_pi/discrete)",
+            "loss_pi is a scalar tensor with gradient to the actor, none to the critic",
             judge_graph("loss_pi_fn", "actor", "critic"),
             # A graph alone is no work: ``0 * sum(params)`` has one.
             requires=(f"{lab}/loss_pi/discrete",),
@@ -439,8 +449,7 @@ def shared_checks(
             points["v_graph"],
             V,
             ["v:discrete"],
-            "loss_v is a scalar tensor with gradient to the critic, none to the actor "
-            f"(counted once its value is right: {lab}/loss_v)",
+            "loss_v is a scalar tensor with gradient to the critic, none to the actor",
             judge_graph("loss_v_fn", "critic", "actor"),
             requires=(f"{lab}/loss_v",),
         ),
@@ -450,8 +459,7 @@ def shared_checks(
             points["data"],
             V,
             list(all_tasks),
-            "no student function modifies data in place (counted once the update is right: "
-            f"{lab}/update/parameters)",
+            "no student function modifies data in place",
             judge_data_unchanged,
             requires=(f"{lab}/update/parameters",),
             twinned=False,  # measured in the worker, whatever the task's batch
@@ -545,5 +553,5 @@ def check_points(lab: str, checks: list[Check]) -> list[Check]:
 def checks_table(checks) -> str:
     """The Markdown table of ``checks``, as grader/README.md shows it."""
     rows = ["| check | points | visibility | verifies |", "|---|---|---|---|"]
-    rows += [f"| `{c.name}` | {c.points:g} | {c.visibility} | {c.verifies} |" for c in checks]
+    rows += [f"| `{c.name}` | {c.points:g} | {c.visibility} | {c.description()} |" for c in checks]
     return "\n".join(rows)

@@ -178,8 +178,7 @@ CURVE_CHECKS = [
         "visible",
         [],
         f"learns {env_id} about as fast as the reference ({settings(lab, env_id)['epochs']} "
-        f"epochs, seeds {', '.join(map(str, SEEDS))}; the grader plays the saved policies; "
-        f"counted once {update_check(lab)} passes)",
+        f"epochs, seeds {', '.join(map(str, SEEDS))}; the grader plays the saved policies)",
         judge=None,
         requires=(update_check(lab),),
     )

@@ -6,8 +6,8 @@ A curve check passes a run whose learning score (the mean evaluated return of
 its snapshots, grader/evaluate.py) reaches the band's threshold. The check
 means something only where a policy that learned nothing stays below it. This
 plays, for every lab and each env that grades it, with the lab's settings and
-the very episodes a run's snapshots are played on, every policy that ignores
-its observation:
+the very episodes a run's snapshots are played on, the policies that ignore
+their observation at the extremes of what such a policy can do:
 
 - Discrete actions: each action always, and each action with equal chance;
 - Box actions: the zero action, each bound (every dimension at its low, or at
@@ -17,7 +17,8 @@ The untrained network is the calibration's "policy never moves" mutant
 (``python -m grader.calibrate``): it is trained and played at the grading
 seeds. The floor of a check is the best of these scores; its margin is the
 threshold minus the floor, and a check whose margin is not above ``MARGIN``
-is one that a policy that learned nothing could pass. Such a check's points
+is one that a policy that learned nothing reaches or comes within ``MARGIN`` of. Such a
+check's points
 count only once the lab's update passes on frozen batches
 (``Check.requires``), but it does not tell learning from none on its own.
 

@@ -10,8 +10,7 @@ from pathlib import Path
 
 from spinup_lite.algos import LABS as REGISTERED
 
-from .cases import SEALED
-from .checks import Check, Result, passes
+from .checks import SEALED, Check, Result, passes
 from .curves import CURVE_CHECKS, SEEDS, check_name, grade_curves, lab_envs
 from .forms import MalformedError, clean_text, conform_results
 from .labs import CHECKS, TASKS
@@ -303,7 +302,7 @@ def gradescope_json(graded: list[Graded], note: str | None = None) -> dict:
             "max_score": g.check.points,
             "status": "passed" if g.result.passed else "failed",
             "output": clean_text(
-                public_message(g) + f"\nChecks: {g.check.verifies}.", MAX_CHECK_OUTPUT
+                public_message(g) + f"\nChecks: {g.check.description()}.", MAX_CHECK_OUTPUT
             ),
             "visibility": "visible",  # hidden checks show their name and score, never the details
         }

@@ -419,7 +419,7 @@ def loss_v_fn(data, ac):
 
 
 def test_values_right_on_the_handouts_batches_only_fail_the_visible_checks(tmp_path):
-    from grader.cases import SEALED
+    from grader.checks import SEALED
     from grader.grade import grade, public_message
 
     cases = torch.load(ROOT / "grader" / "data" / "cases.pt", weights_only=True)
@@ -436,9 +436,9 @@ def test_values_right_on_the_handouts_batches_only_fail_the_visible_checks(tmp_p
 
 
 def test_a_sealed_twin_has_its_tasks_form():
-    """The twins are the same kind of batch: every output has the same shape, and each
-    discrete outcome (an early stop's iteration count, a logged list's length) is the same."""
-    from grader.cases import SEALED
+    """The twins are the same kind of batch: every output has the same keys, shape and
+    length (a logged list's too), so a twin's outputs are read as its task's are."""
+    from grader.checks import SEALED
     from grader.grade import FORMS
 
     forms = json.loads(FORMS.read_text())
@@ -449,3 +449,26 @@ def test_a_sealed_twin_has_its_tasks_form():
                 twins += 1
                 assert form == by_task[tid.removeprefix(SEALED)], (lab, tid)
     assert twins >= sum(1 for c in CHECKS if c.sealed_tasks())
+
+
+def test_a_check_a_table_of_the_handouts_values_passes_counts_only_with_one_it_fails():
+    """Some outcomes are the same on the handout's batch and on its twin (every ratio 1, so
+    kl = 0; β doubling on both batches): there a table of the handout's values passes the
+    twin too. Such a check must count only once (``requires``) a check it fails does."""
+    from grader.checks import SEALED, passes
+    from grader.grade import EXPECTED
+
+    expected = json.loads(EXPECTED.read_text())
+    by_name = {c.name: c for c in CHECKS}
+
+    def table_passes(check) -> bool:
+        want = expected[check.lab]
+        table = {tid: {"outputs": want[tid]} for tid in check.tasks}
+        return passes(check, table, {tid: want[SEALED + tid] for tid in check.tasks})
+
+    def blind(check) -> bool:  # a table passes it and every check it counts with
+        return table_passes(check) and all(blind(by_name[r]) for r in check.requires)
+
+    twinned = [c for c in CHECKS if c.sealed_tasks()]
+    assert any(table_passes(c) for c in twinned)  # the rule is not empty
+    assert [c.name for c in twinned if blind(c)] == []

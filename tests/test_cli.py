@@ -53,15 +53,21 @@ def test_unknown_env_lists_close_matches_and_writes_nothing(workdir):
 
 
 @pytest.mark.parametrize(
-    ("flags", "says"),
+    ("algo", "flags", "says"),
     [
-        (["--train_v_iters", "0"], "setting train_v_iters must be at least 1, not 0"),
-        (["--gamma", "1.5"], "setting gamma must be between 0 and 1, not 1.5"),
-        (["--epochs", "0"], "setting epochs must be at least 1, not 0"),
+        ("ppo", ["--train_v_iters", "0"], "setting train_v_iters must be at least 1, not 0"),
+        ("ppo", ["--gamma", "1.5"], "setting gamma must be between 0 and 1, not 1.5"),
+        ("ppo", ["--epochs", "0"], "setting epochs must be at least 1, not 0"),
+        # Out of range, these reach the student's code as a math error there: blamed on it.
+        ("acktr", ["--kl_clip", "-1"], "setting kl_clip must be above 0, not -1.0"),
+        ("acktr", ["--damping", "-1"], "setting damping must be above 0, not -1.0"),
+        ("acktr", ["--lr", "0"], "setting lr must be above 0, not 0.0"),
     ],
 )
-def test_a_setting_out_of_its_range_is_a_clear_error_that_writes_nothing(workdir, flags, says):
-    base = ["--env", "CartPole-v1", "--algo", "ppo", "--exp_name", "x", "--impl", "solutions"]
+def test_a_setting_out_of_its_range_is_a_clear_error_that_writes_nothing(
+    workdir, algo, flags, says
+):
+    base = ["--env", "CartPole-v1", "--algo", algo, "--exp_name", "x", "--impl", "solutions"]
     result = run_script(TRAIN, *base, *flags, cwd=workdir, check=1)
     assert f"error: {says}" in result.stderr and "Traceback" not in result.stderr
     assert not (workdir / "data").exists()

@@ -16,8 +16,7 @@ import pytest
 
 from grader import limits
 from grader.autograder import SECRETS, STUDENT
-from grader.cases import SEALED
-from grader.checks import what_checks_read
+from grader.checks import SEALED, what_checks_read
 from grader.labs import CHECKS
 from grader.notebook import NOTEBOOKS
 from spinup_lite.algos import LABS

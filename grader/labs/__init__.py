@@ -17,7 +17,7 @@ from types import ModuleType
 
 from spinup_lite.algos import LABS, get_lab
 
-from ..cases import SEALED
+from ..checks import SEALED
 
 
 def grading(lab: str) -> ModuleType:

@@ -190,6 +190,8 @@ CHECKS = check_points(
             ["scale:inside"],
             "trust_region_scale is 1 when the step is inside the trust region",
             judge_values("trust_region_scale", ("ν",)),
+            # A special case a simpler formula gets right: it counts once the general case does.
+            requires=("acktr/scale",),
         ),
         Check(
             "acktr/scale/settings",

@@ -84,6 +84,8 @@ CHECKS = check_points(
             judge_loss_value(
                 "loss_pi_fn", extra=", where every ratio is 1 and the loss is -mean(adv)"
             ),
+            # A special case a simpler formula gets right: it counts once the general case does.
+            requires=("ppo/loss_pi/discrete",),
         ),
         Check(
             "ppo/pi_info/ratio_one",
@@ -91,7 +93,7 @@ CHECKS = check_points(
             2,
             V,
             ["pi:ratio_one:0.2"],
-            "every ratio is 1: kl = 0 and cf = 0 (counted once ppo/pi_info passes)",
+            "every ratio is 1: kl = 0 and cf = 0",
             judge_info(("kl", "cf")),
             requires=("ppo/pi_info",),
         ),
@@ -173,6 +175,8 @@ CHECKS = check_points(
                     list(UPDATE_SETTINGS),
                     "update_rule stops the policy loop at the reference iteration",
                     judge_stop_iter({t: s["train_pi_iters"] for t, s in UPDATE_SETTINGS.items()}),
+                    # A no-op update can hit this outcome: it counts once the update is right.
+                    requires=("ppo/update/parameters",),
                 )
             ],
         ),

@@ -96,6 +96,8 @@ CHECKS = check_points(
             judge_loss_value(
                 "loss_pi_fn", extra=", where π_θ = π_k, so the KL is 0 and the loss is -mean(adv)"
             ),
+            # A special case a simpler formula gets right: it counts once the general case does.
+            requires=("ppo_kl/loss_pi/discrete",),
         ),
         Check(
             "ppo_kl/loss_pi/beta_3",
@@ -130,6 +132,8 @@ CHECKS = check_points(
                     ["update:halve"],
                     "β halves when the KL after the update is below target_kl / 1.5",
                     _beta,
+                    # A no-op update can hit this outcome: it counts once the update is right.
+                    requires=("ppo_kl/update/parameters",),
                 ),
                 Check(
                     "ppo_kl/update/beta_stays",
@@ -139,6 +143,7 @@ CHECKS = check_points(
                     ["update:keep"],
                     "β stays when the KL is within [target_kl / 1.5, 1.5 target_kl]",
                     _beta,
+                    requires=("ppo_kl/update/parameters",),
                 ),
                 Check(
                     "ppo_kl/update/beta_doubles",
@@ -148,6 +153,7 @@ CHECKS = check_points(
                     ["update:double"],
                     "β doubles when the KL is above 1.5 target_kl",
                     _beta,
+                    requires=("ppo_kl/update/parameters",),
                 ),
                 Check(
                     "ppo_kl/update/beta_carried",
@@ -157,6 +163,7 @@ CHECKS = check_points(
                     ["update:carried"],
                     "two calls in a row: the second uses the β the first returned",
                     _beta,
+                    requires=("ppo_kl/update/parameters",),
                 ),
                 Check(
                     "ppo_kl/update/target_kl_0.05",
@@ -166,6 +173,7 @@ CHECKS = check_points(
                     ["update:target_kl"],
                     "target_kl 0.05 (a hard-coded 0.01 fails)",
                     _beta,
+                    requires=("ppo_kl/update/parameters",),
                 ),
             ],
         ),

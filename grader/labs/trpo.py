@@ -139,6 +139,8 @@ CHECKS = check_points(
             ["pi:ratio_one"],
             "every ratio is 1: loss = -mean(adv)",
             judge_loss_value("loss_pi_fn"),
+            # A special case a simpler formula gets right: it counts once the general case does.
+            requires=("trpo/loss_pi/discrete",),
         ),
         Check(
             "trpo/pi_info",
@@ -157,6 +159,8 @@ CHECKS = check_points(
             ["kl:ratio_one"],
             "kl_fn is 0 when the old policy is the current one",
             judge_loss_value("kl_fn", extra=", where π_θ = π_k, so the KL is 0"),
+            # A special case a simpler formula gets right: it counts once the general case does.
+            requires=("trpo/kl/discrete",),
         ),
         Check(
             "trpo/kl/discrete",
@@ -244,10 +248,13 @@ CHECKS = check_points(
                     3,
                     V,
                     ["update:backtrack"],
-                    "the full step breaks the trust region: the line search shrinks it twice",
+                    "the full step breaks the trust region: the line search shrinks it as many "
+                    "times as the reference's does",
                     # Only the count: with so little damping, x = F⁻¹g is ill-conditioned,
                     # and correct FVPs that round differently move the accepted θ a little.
                     judge_logged(("BacktrackIters",)),
+                    # A no-op update can hit this outcome: it counts once the update is right.
+                    requires=("trpo/update/parameters",),
                 ),
                 Check(
                     "trpo/update/rejected",
@@ -257,6 +264,8 @@ CHECKS = check_points(
                     ["update:rejected"],
                     "no step passes the line search in 10 tries: the parameters stay θ_k",
                     judge_both(judge_params, judge_logged(("BacktrackIters", "KL", "DeltaLossPi"))),
+                    # A no-op update can hit this outcome: it counts once the update is right.
+                    requires=("trpo/update/parameters",),
                 ),
             ],
         ),

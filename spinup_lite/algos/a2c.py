@@ -26,12 +26,12 @@ def update(impl, data, ctx):
 
 @dataclass(frozen=True)
 class A2CSettings(LoopSettings):
-    lr: float = setting(7e-4, "learning rate of the RMSprop optimiser over both networks")
+    lr: float = setting(7e-4, "learning rate of the RMSprop optimiser over both networks", above=0)
     n_steps: int = setting(5, "steps of each env per update: the n of the n-step returns", low=1)
-    ent_coef: float = setting(0.0, "weight of the entropy bonus in the policy loss")
-    vf_coef: float = setting(0.5, "weight of the value loss in the summed loss")
+    ent_coef: float = setting(0.0, "weight of the entropy bonus in the policy loss", low=0)
+    vf_coef: float = setting(0.5, "weight of the value loss in the summed loss", low=0)
     max_grad_norm: float = setting(
-        0.5, "the global gradient norm over both networks is clipped to this"
+        0.5, "the global gradient norm over both networks is clipped to this", above=0
     )
 
 

@@ -34,18 +34,20 @@ class ACKTRSettings(LoopSettings):
     # The loop's: λ = 1 makes the core's GAE advantages A2C's n-step ones.
     lam: float = 1.0
     lr: float = setting(
-        0.25, "the step's learning rate: SGD with momentum 0.9 steps lr · (1 − 0.9)"
+        0.25, "the step's learning rate: SGD with momentum 0.9 steps lr · (1 − 0.9)", above=0
     )
     n_steps: int = setting(20, "steps of each env per update: the n of the n-step returns", low=1)
-    ent_coef: float = setting(0.01, "weight of the entropy bonus in the policy loss")
-    vf_coef: float = setting(0.5, "weight of the value loss in the summed loss")
+    ent_coef: float = setting(0.01, "weight of the entropy bonus in the policy loss", low=0)
+    vf_coef: float = setting(0.5, "weight of the value loss in the summed loss", low=0)
     stat_decay: float = setting(
         0.99, "the Kronecker factors' running averages keep this much of the old", low=0, high=1
     )
-    damping: float = setting(0.01, "λ, split between the two factors (factored Tikhonov)")
+    damping: float = setting(0.01, "λ, split between the two factors (factored Tikhonov)", above=0)
     # Ten times ikostrikov's 0.001, which was set for Atari: with it, CartPole's runs take
     # most of their budget to learn (benchmarks/learning_cartpole.py --algo acktr).
-    kl_clip: float = setting(0.01, "the trust region: lr² ν² Σ⟨∇, F̂⁻¹∇⟩ is at most this (2δ)")
+    kl_clip: float = setting(
+        0.01, "the trust region: lr² ν² Σ⟨∇, F̂⁻¹∇⟩ is at most this (2δ)", above=0
+    )
     inverse_every: int = setting(
         10, "the damped inverses are recomputed every this many updates", low=1
     )

@@ -43,7 +43,9 @@ if TYPE_CHECKING:
 def setting(default, help: str, **meta):
     """A field of a settings dataclass: its default, a line of help for ``train.py --help``,
     and what else it accepts: ``choices=(...)``, where the values are few, or a range,
-    ``low=`` and ``high=`` (inclusive), where others make no sense (0 epochs, γ = 1.5)."""
+    ``low=`` and ``high=`` (inclusive) or ``above=`` (exclusive), where others make no sense
+    (0 epochs, γ = 1.5, a learning rate of 0). A value out of range is a settings error
+    before anything runs, never a student function's failure halfway through training."""
     return field(default=default, metadata={"help": help, **meta})
 
 
@@ -70,7 +72,7 @@ class LoopSettings:
     lam: float = setting(
         0.97, "GAE-λ: 0 gives one-step TD advantages, 1 gives Monte Carlo ones", low=0, high=1
     )
-    vf_lr: float = setting(1e-3, "learning rate of the value function's Adam optimiser")
+    vf_lr: float = setting(1e-3, "learning rate of the value function's Adam optimiser", above=0)
     train_v_iters: int = setting(80, "value-function gradient steps per epoch", low=1)
     max_ep_len: int = setting(
         1000,
@@ -139,7 +141,9 @@ def _checked(settings, name: str, kind, value):
         if isinstance(value, bool) or not isinstance(value, numbers.Real):
             raise wrong("a number")
         meta = described(settings, name)
-        low, high = meta.get("low"), meta.get("high")
+        low, high, above = meta.get("low"), meta.get("high"), meta.get("above")
+        if above is not None and not value > above:
+            raise ValueError(f"setting {name} must be above {above}, not {value!r}")
         if (low is not None and value < low) or (high is not None and value > high):
             within = f"between {low} and {high}" if high is not None else f"at least {low}"
             raise ValueError(f"setting {name} must be {within}, not {value!r}")
@@ -165,7 +169,7 @@ def _checked(settings, name: str, kind, value):
 class PolicyLrSettings(LoopSettings):
     """The loop's, and the learning rate of the policy's own Adam optimiser (PPO, VPG, ...)."""
 
-    pi_lr: float = setting(3e-4, "learning rate of the policy's Adam optimiser")
+    pi_lr: float = setting(3e-4, "learning rate of the policy's Adam optimiser", above=0)
 
 
 def _adam(params, lr):

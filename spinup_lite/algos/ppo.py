@@ -27,11 +27,13 @@ def update(impl, data, ctx):
 
 @dataclass(frozen=True)
 class PPOSettings(PolicyLrSettings):
-    clip_ratio: float = setting(0.2, "ε: the ratio is clipped to [1 − ε, 1 + ε]")
+    clip_ratio: float = setting(0.2, "ε: the ratio is clipped to [1 − ε, 1 + ε]", above=0)
     train_pi_iters: int = setting(
         80, "most policy gradient steps per epoch (fewer if KL stops them)", low=1
     )
-    target_kl: float = setting(0.01, "policy steps stop once the KL exceeds 1.5 × target_kl")
+    target_kl: float = setting(
+        0.01, "policy steps stop once the KL exceeds 1.5 × target_kl", above=0
+    )
 
 
 LAB = Lab(

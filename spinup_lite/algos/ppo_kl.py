@@ -40,9 +40,11 @@ def update(impl, data, ctx):
 
 @dataclass(frozen=True)
 class PPOKLSettings(PolicyLrSettings):
-    init_beta: float = setting(1.0, "β, the KL penalty's coefficient, at the first epoch")
+    init_beta: float = setting(1.0, "β, the KL penalty's coefficient, at the first epoch", low=0)
     target_kl: float = setting(
-        0.01, "d_targ: β halves below target_kl / 1.5 and doubles above 1.5 × target_kl"
+        0.01,
+        "d_targ: β halves below target_kl / 1.5 and doubles above 1.5 × target_kl",
+        above=0,
     )
     train_pi_iters: int = setting(80, "policy gradient steps per epoch", low=1)
 

@@ -59,13 +59,15 @@ class PPOMBSettings(LoopSettings):
     init: str = "orthogonal"
     log_std: float = 0.0
     # The update's
-    lr: float = setting(3e-4, "learning rate of the Adam optimiser over both networks")
+    lr: float = setting(3e-4, "learning rate of the Adam optimiser over both networks", above=0)
     update_epochs: int = setting(10, "passes over the rollout per update", low=1)
     num_minibatches: int = setting(32, "minibatches per pass", low=1)
-    clip_ratio: float = setting(0.2, "ε: the ratio (and, with clip_vloss, V) is clipped by it")
-    ent_coef: float = setting(0.0, "weight of the entropy bonus in the policy loss")
-    vf_coef: float = setting(0.5, "weight of the value loss in the summed loss")
-    max_grad_norm: float = setting(0.5, "the global gradient norm is clipped to this")
+    clip_ratio: float = setting(
+        0.2, "ε: the ratio (and, with clip_vloss, V) is clipped by it", above=0
+    )
+    ent_coef: float = setting(0.0, "weight of the entropy bonus in the policy loss", low=0)
+    vf_coef: float = setting(0.5, "weight of the value loss in the summed loss", low=0)
+    max_grad_norm: float = setting(0.5, "the global gradient norm is clipped to this", above=0)
     clip_vloss: bool = setting(True, "clip the value loss around the old values, as PPO's code")
 
 

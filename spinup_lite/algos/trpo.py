@@ -32,11 +32,15 @@ def update(impl, data, ctx):
 
 @dataclass(frozen=True)
 class TRPOSettings(LoopSettings):
-    delta: float = setting(0.01, "δ, the trust region: the mean KL[π_k ‖ π_θ] a step may reach")
+    delta: float = setting(
+        0.01, "δ, the trust region: the mean KL[π_k ‖ π_θ] a step may reach", above=0
+    )
     cg_iters: int = setting(10, "conjugate-gradient iterations for x ≈ F⁻¹g", low=1)
-    damping: float = setting(0.1, "added to F's diagonal, so that CG solves (F + damping·I) x = g")
+    damping: float = setting(
+        0.1, "added to F's diagonal, so that CG solves (F + damping·I) x = g", low=0
+    )
     backtrack_coef: float = setting(
-        0.8, "the line search shrinks the step by this factor each try", low=0, high=1
+        0.8, "the line search shrinks the step by this factor each try", above=0, high=1
     )
     backtrack_iters: int = setting(10, "the line search's tries before it keeps θ_k", low=1)
 
