@@ -28,6 +28,7 @@ import argparse
 import csv
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -120,6 +121,17 @@ def one_core(tmp: Path, labs=None) -> None:
     )
 
 
+def part_times(log: str, labs: list[str]) -> dict[str, float]:
+    """The seconds each part of a grading took (the numbers checks, then each lab's curves),
+    from the autograder's "results.json written at N s" lines; what precedes the first part
+    (unpacking, sealing) goes with it."""
+    at = [float(s) for s in re.findall(r"results\.json written at (\d+) s", log)]
+    names = ["numbers"] + [f"{lab} curves" for lab in labs]
+    if len(at) != len(names):
+        return {}
+    return {name: t - before for name, t, before in zip(names, at, [0.0, *at])}
+
+
 def sealed(tmp: Path, labs=None) -> None:
     """The packaged autograder as Gradescope runs it, as root on one core (``groups``)."""
     if os.geteuid() != 0:
@@ -141,9 +153,11 @@ def sealed(tmp: Path, labs=None) -> None:
         score, most = report["score"], sum(t["max_score"] for t in report["tests"])
         contained = "pid namespace" in done.stdout and "allows no pid namespace" not in done.stdout
         name = ", ".join(group)
+        parts = part_times(done.stdout, group)
         figures[name] = {"wall_s": wall, "peak_mb": peak, "score": score, "max_score": most,
-                         "pid_namespaces": contained}  # fmt: skip
-        said.append(f"{name}: {wall:.0f} s ({score:g}/{most:g}), {peak:.0f} MB")
+                         "pid_namespaces": contained, "parts_s": parts}  # fmt: skip
+        each = ", ".join(f"{part} {s:.0f} s" for part, s in parts.items())
+        said.append(f"{name}: {wall:.0f} s ({score:g}/{most:g}; {each}), {peak:.0f} MB")
     record.save(
         "deployment_sealed",
         "the packaged autograder, sealed, as root on one core (taskset -c 0), the reference "

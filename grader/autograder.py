@@ -41,7 +41,7 @@ import traceback
 from pathlib import Path
 
 from . import limits
-from .grade import DEFAULT_LABS, grade, write_reports
+from .grade import DEFAULT_LABS, NOT_YET, grade, write_reports
 from .limits import processes, running
 from .notebook import NOTEBOOKS
 from .sandbox import SANDBOX, copy_tree, remove_tree
@@ -311,6 +311,13 @@ def grade_submission(root: Path, results: Path) -> int:
         def on_part(part) -> None:
             parts[:] = [part]
             write_reports(part, out, note)
+            # Where the time goes, part by part, in the log an instructor reads.
+            done = sum(g.result.message != NOT_YET for g in part)
+            print(
+                f"results.json written at {time.monotonic() - started:.0f} s: "
+                f"{done} of {len(part)} checks graded",
+                flush=True,
+            )
 
         try:
             graded = grade(
