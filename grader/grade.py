@@ -51,9 +51,6 @@ def grade_numbers(
     in a worker of its own, side by side; ``hung``, if given, receives ``{lab: {function:
     why}}`` for the functions that hung. At ``deadline`` the workers are stopped and their
     tasks not yet run fail."""
-    expected = json.loads(EXPECTED.read_text())
-    mistakes = json.loads(MISTAKES.read_text())
-    forms = json.loads(FORMS.read_text())
     graded, jobs = [], []
     for lab in labs:
         checks = [
@@ -70,9 +67,16 @@ def grade_numbers(
         [(lab, str(path), tasks) for lab, _, tasks, path in jobs], hung=hung, deadline=deadline
     )
     for (lab, checks, _, _), results in zip(jobs, outputs):
-        results = conform_results(results, forms[lab])
-        graded += judge_numbers(lab, checks, results, expected[lab], mistakes.get(lab, {}))
+        graded += judge_worker(lab, checks, results)
     return graded
+
+
+def judge_worker(lab: str, checks, results: dict) -> list[Graded]:
+    """``checks`` of ``lab`` judged on what one worker handed back (``run_many``'s results):
+    each task's outputs rebuilt to the reference's form (``forms.conform_results``) first."""
+    expected, mistakes, forms = (json.loads(p.read_text()) for p in (EXPECTED, MISTAKES, FORMS))
+    results = conform_results(results, forms[lab])
+    return judge_numbers(lab, checks, results, expected[lab], mistakes.get(lab, {}))
 
 
 def judge_numbers(lab: str, checks, results: dict, expected: dict, mistakes: dict) -> list[Graded]:

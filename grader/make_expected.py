@@ -155,6 +155,11 @@ def fingerprint_line(counts: dict[str, int]) -> str:
     )
 
 
+def visible_tasks(lab: str) -> list[str]:
+    """The ids of the tasks ``lab``'s visible checks read (not their sealed twins)."""
+    return sorted({t for c in CHECKS if c.lab == lab and c.visibility == V for t in c.tasks})
+
+
 def _run_edits(named: dict, tmp: Path, which: str) -> dict[str, dict]:
     """Run each of ``named`` (mutants or readings) on its lab's visible tasks, or (readings) on
     the tasks whose values it reads: the update tasks, and the loss_pi tasks for pi_info."""
@@ -166,9 +171,7 @@ def _run_edits(named: dict, tmp: Path, which: str) -> dict[str, dict]:
             )
             tids = [tid for tid, t in TASKS[lab].items() if t["kind"] in kinds]
         else:
-            tids = sorted(
-                {t for c in CHECKS if c.lab == lab and c.visibility == V for t in c.tasks}
-            )
+            tids = visible_tasks(lab)
         path = materialise(name, tmp / name) / f"{lab}.py"
         jobs[name] = (lab, str(path), [TASKS[lab][tid] for tid in tids])
     return run_all(jobs)

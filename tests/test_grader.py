@@ -19,8 +19,10 @@ from grader.grade import (
     SEALED_ONLY,
     grade,
     gradescope_json,
+    judge_worker,
     public_message,
     summary,
+    with_requirements,
 )
 from grader.implementations import materialise
 from grader.labs import CHECKS, TASKS
@@ -57,9 +59,32 @@ def test_the_unfilled_labs_score_zero_on_every_check():
     assert "not written yet" in public_message(graded[0])
 
 
+# Every mutant's worker runs once, on all its lab's tasks, side by side with the others:
+# what the grader makes of each mutant, and the feedback that names it, read the same runs.
+on_the_mutant_runs = pytest.mark.xdist_group("mutant_runs")
+
+
+@pytest.fixture(scope="session")
+def mutant_results(tmp_path_factory) -> dict[str, dict]:
+    """``{mutant: {task id: result}}``, as a worker hands them back (``run_many``)."""
+    from grader.make_expected import run_all
+
+    tmp = tmp_path_factory.mktemp("mutants")
+    return run_all(
+        {
+            name: (lab, str(materialise(name, tmp / name) / f"{lab}.py"), list(TASKS[lab].values()))
+            for name, (lab, *_) in MUTANTS.items()
+        }
+    )
+
+
+@on_the_mutant_runs
 @pytest.mark.parametrize("name", sorted(MUST_CATCH))
-def test_each_mutant_loses_points_where_it_should(name, tmp_path):
-    graded = grade(materialise(name, tmp_path), labs=[MUTANTS[name][0]], only="numbers")
+def test_each_mutant_loses_points_where_it_should(name, mutant_results):
+    lab = MUTANTS[name][0]
+    # As grade() grades the numbers: every check of the lab, then their requires.
+    checks = [c for c in CHECKS if c.lab == lab]
+    graded = with_requirements(judge_worker(lab, checks, mutant_results[name]))
     failed = {g.check.name for g in graded if not g.result.passed}
     assert MUST_CATCH[name] <= failed, f"{name} slipped through: failed only {failed}"
     # The feedback names this mutant's own mistake, or none: never another's.
@@ -113,18 +138,23 @@ def test_the_expected_values_come_from_the_reference():
                         assert a == pytest.approx(w, rel=1e-4, abs=1e-7)
 
 
-def test_the_mistakes_feedback_comes_from_the_mutants():
+@on_the_mutant_runs
+def test_the_mistakes_feedback_comes_from_the_mutants(mutant_results):
     from grader import make_results
     from grader.make_expected import (
         MISTAKES,
         fingerprint_line,
         fingerprints,
         mistake_outputs,
-        mutant_runs,
+        visible_tasks,
     )
 
     committed = json.loads(MISTAKES.read_text())
-    ran = mutant_runs()
+    # What python -m grader.make_expected runs each mutant on: its lab's visible tasks.
+    ran = {
+        name: {tid: results[tid] for tid in visible_tasks(MUTANTS[name][0])}
+        for name, results in mutant_results.items()
+    }
     fresh = json.loads(json.dumps(mistake_outputs(ran)))
     # No mutant is ever named as another; grader/README.md gives the counts.
     expected = json.loads((ROOT / "grader" / "data" / "expected.json").read_text())
