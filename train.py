@@ -156,7 +156,10 @@ def add_setting_flags(parser) -> None:
         "loop": parser.add_argument_group(
             "settings of every lab (Spinning Up's defaults, unless a lab has its own)"
         ),
-        "lab": parser.add_argument_group("settings of some labs (each lab's default given)"),
+        "lab": parser.add_argument_group(
+            "settings of some labs (each lab's default given; one that the chosen --algo does "
+            "not have is an error)"
+        ),
     }
     for row in setting_rows():
         add_setting_flag(groups[row.group], row)
@@ -255,6 +258,13 @@ def check_before_start(args):
     Returns the loaded implementation.
     """
     lab = get_lab(args.algo)
+    others = other_labs_flags(args)
+    if others:  # --clip_ratio with --algo acktr: a typo, or a flag meant for another lab
+        own = [f"--{flag_of(name)}" for name in lab.setting_fields()]
+        sys.exit(
+            f"error: {args.algo} has no setting {', '.join(others)}; its settings are "
+            f"{', '.join(own)}"
+        )
     try:  # a number out of its range (--epochs 0, --gamma 1.5)
         lab.resolve(given_settings(args))
     except (TypeError, ValueError) as exc:
@@ -307,16 +317,16 @@ def given_settings(args) -> dict:
     return {name: given[flag_of(name)] for name in own if flag_of(name) in given}
 
 
-def algo_kwargs(args) -> dict:
-    """The arguments of :func:`spinup_lite.algos.train` for this run."""
-    lab = get_lab(args.algo)
-    given = vars(args)
-    own = lab.setting_fields()
-    ignored = [
+def other_labs_flags(args) -> list[str]:
+    """The flags given that are settings of other labs, not of the chosen one."""
+    given, own = vars(args), get_lab(args.algo).setting_fields()
+    return [
         row.flag for row in setting_rows() if row.name not in own and flag_of(row.name) in given
     ]
-    if ignored and proc_id() == 0:
-        print(f"Note: {args.algo} has no setting {', '.join(ignored)}; ignored.", file=sys.stderr)
+
+
+def algo_kwargs(args) -> dict:
+    """The arguments of :func:`spinup_lite.algos.train` for this run."""
     return dict(
         given_settings(args),
         env_id=args.env,

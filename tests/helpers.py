@@ -18,17 +18,9 @@ ROOT = Path(__file__).resolve().parents[1]
 # of that user when it is done, which would kill another test's processes in the middle.
 as_the_student = pytest.mark.xdist_group("the_student_user")
 
-# Small settings so that a whole training run takes a second or two.
-TINY = [
-    "--steps_per_epoch",
-    "400",
-    "--epochs",
-    "2",
-    "--train_pi_iters",
-    "5",
-    "--train_v_iters",
-    "5",
-]
+# Small settings so that a whole training run takes a second or two: settings of every lab
+# (a flag that the chosen lab does not have is an error).
+TINY = ["--steps_per_epoch", "400", "--epochs", "2", "--train_v_iters", "5"]
 
 
 def script_env() -> dict:

@@ -62,6 +62,8 @@ def test_unknown_env_lists_close_matches_and_writes_nothing(workdir):
         ("acktr", ["--kl_clip", "-1"], "setting kl_clip must be above 0, not -1.0"),
         ("acktr", ["--damping", "-1"], "setting damping must be above 0, not -1.0"),
         ("acktr", ["--lr", "0"], "setting lr must be above 0, not 0.0"),
+        # A flag of another lab: a typo, or meant for another --algo.
+        ("acktr", ["--clip_ratio", "0.3"], "acktr has no setting --clip_ratio; its settings are"),
     ],
 )
 def test_a_setting_out_of_its_range_is_a_clear_error_that_writes_nothing(

@@ -35,7 +35,7 @@ def not_copied(folder: str, names: list[str]) -> set[str]:
     return (top & set(names)) | CACHES(folder, names)
 
 
-TRAIN_SMALL = "--epochs 1 --steps_per_epoch 640 --train_pi_iters 2 --train_v_iters 2 --no_plot"
+TRAIN_SMALL = "--epochs 1 --steps_per_epoch 640 --train_v_iters 2 --no_plot"  # every lab's
 
 
 def readme_commands(path: Path) -> list[str]:
