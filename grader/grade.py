@@ -350,6 +350,7 @@ def table(graded: list[Graded]) -> str:
             f"{lab}: {info['score']:g} / {info['max_score']:g}"
             + (f" of the checks graded here; not graded here: {missing}" if missing else "")
         )
+        lines += [f"  {line}" for line in hidden_elsewhere(lab, names)]
     failed_hidden = sum(1 for g in graded if not g.result.passed and g.check.visibility == "hidden")
     verdict = (
         "every check passed"
@@ -359,6 +360,16 @@ def table(graded: list[Graded]) -> str:
     )
     lines.append(f"total: {s['score']:g} / {s['max_score']:g} ({verdict})")
     return "\n".join(lines)
+
+
+def hidden_elsewhere(lab: str, graded_names: set) -> list[str]:
+    """A line for each hidden check of ``lab`` that only the autograder grades (the student
+    handout holds no expected value of theirs): its name, points and what it tests."""
+    return [
+        f"hidden, graded by the autograder: {c.name} ({c.points:g} points): {c.description()}"
+        for c in CHECKS
+        if c.lab == lab and c.name not in graded_names and not gradable(c)
+    ]
 
 
 def left_out(lab: str, graded_names: set) -> str:

@@ -539,3 +539,10 @@ def test_the_report_says_what_it_did_not_grade(monkeypatch, tmp_path):
     assert grade_module.left_out("ppo", names).startswith(
         f"{hidden:g} points of hidden checks, which run in the autograder"
     )
+    # The report names each hidden check, with its points and what it tests (no values).
+    graded = grade_module.grade(ROOT / "solutions", labs=["ppo"], only="numbers")
+    report = grade_module.table(graded)
+    for c in CHECKS:
+        if c.lab == "ppo" and c.visibility == "hidden":
+            assert f"{c.name} ({c.points:g} points): {c.description()}" in report, c.name
+    assert not any(c.visibility == "hidden" for c in (g.check for g in graded))
