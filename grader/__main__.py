@@ -3,6 +3,11 @@
 The numbers checks take seconds; the learning-curve checks train on each lab's
 envs (a few minutes, two runs at a time) and print a line as each run ends.
 
+Run as root, ``--submission`` grades sealed, as the gradebook grades each submission
+(grader/gradebook.py): from the autograder's archive, which holds no solutions, the
+student's code as an unprivileged user with this repository out of its sight.
+``--unsealed`` (or any other user) grades here, and the report says so.
+
 Exit status: 0 whatever the score; non-zero only when the grader itself could
 not run (2: a bad argument, or results/bands.json missing or out of date;
 130: interrupted with Ctrl-C, which also stops every training run it started).
@@ -11,8 +16,10 @@ not run (2: a bad argument, or results/bands.json missing or out of date;
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import pwd
+import shutil
 import sys
 import tempfile
 import zipfile
@@ -125,6 +132,12 @@ def main(argv=None) -> int:
         "--out", default=str(DEFAULT_OUT), help="where to write results.json (and its summary)"
     )
     parser.add_argument(
+        "--unsealed",
+        action="store_true",
+        help="as root, grade --submission in this process's sight, as other users do: its "
+        "code can read this machine's files (solutions/ among them)",
+    )
+    parser.add_argument(
         "--settings",
         action="store_true",
         help="print the settings each curve check of the labs trains with, and grade nothing",
@@ -145,6 +158,8 @@ def main(argv=None) -> int:
     if not path.exists():
         print(f"error: submission {path} does not exist", file=sys.stderr)
         return 2
+    if args.submission and os.geteuid() == 0 and not args.unsealed:
+        return grade_sealed_here(path, labs, args.only, Path(args.out))
     with tempfile.TemporaryDirectory() as tmp:
         try:
             graded = grade(
@@ -163,9 +178,9 @@ def main(argv=None) -> int:
             print("grading interrupted: no report written", file=sys.stderr)
             return 130
     # Someone else's code, graded in this process's sight: it could read whatever this user
-    # can. The gradebook grades sealed, as root (grader/README.md, "Grading a class").
+    # can. As root, without --unsealed, it is graded sealed (grade_sealed_here).
     note = (
-        f"Graded {UNSEALED}; to grade sealed, run python -m grader.gradebook as root"
+        f"Graded {UNSEALED}; to grade sealed, run this as root, without --unsealed"
         if args.submission
         else None
     )
@@ -174,6 +189,60 @@ def main(argv=None) -> int:
     if note:
         print(note, file=sys.stderr)
     print(f"Wrote {args.out}")
+    return 0
+
+
+def grade_sealed_here(path: Path, labs: list[str], only: str | None, out: Path) -> int:
+    """As root: ``path`` graded as the gradebook grades one submission (sealed); the report
+    goes to ``out``, and its table to stdout."""
+    from .gradebook import closed_to_others, grade_sealed
+
+    closed = closed_to_others(Path(sys.prefix))
+    if closed:
+        print(
+            f"error: grading sealed runs the student's code as an unprivileged user, who "
+            f"cannot reach this interpreter ({sys.prefix}): {closed} is closed to others. "
+            "Open it (chmod o+x), or pass --unsealed",
+            file=sys.stderr,
+        )
+        return 2
+    # The folder the submission is in likely holds the class's other submissions: hidden from
+    # its code, with tmp (the autograder works on a copy of its own), unless the grading
+    # itself happens in there (a submission straight in /tmp).
+    beside = path.resolve().parent
+    temp = Path(tempfile.gettempdir()).resolve()
+    if temp.is_relative_to(beside):
+        beside = path.resolve()
+        print(
+            f"note: the folders beside {path} stay in the student's code's sight: give each "
+            "submission a folder of its own, in a folder of the class's",
+            file=sys.stderr,
+        )
+    print(
+        f"{', '.join(labs)}: graded sealed, as the autograder grades (a minute or more)",
+        file=sys.stderr,
+        flush=True,
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        staging = Path(tmp) / "report"
+        folder = submission_folder(path, str(Path(tmp) / "unpacked"))
+        try:
+            grade_sealed(folder, labs, only, beside, Path(tmp), staging)
+        except RuntimeError as exc:  # this machine gives no namespaces
+            print(f"error: {exc} (--unsealed)", file=sys.stderr)
+            return 2
+        out.parent.mkdir(parents=True, exist_ok=True)
+        report = json.loads((staging / "results.json").read_text())
+        shutil.copyfile(staging / "results.json", out)
+        shutil.copyfile(staging / "results_summary.json", out.with_name(f"{out.stem}_summary.json"))
+    width = max(len(t["name"]) for t in report["tests"])
+    for t in report["tests"]:
+        said = t["output"].splitlines()[0] if t["output"] else ""
+        print(f"{t['name']:<{width}}  {t['score']:>4g}/{t['max_score']:<4g}  {said}")
+    most = sum(t["max_score"] for t in report["tests"])
+    print(f"total: {report['score']:g} / {most:g}")
+    print(report.get("output", ""), file=sys.stderr)
+    print(f"Wrote {out}")
     return 0
 
 

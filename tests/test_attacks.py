@@ -14,6 +14,7 @@ import os
 import pwd
 import re
 import time
+import zipfile
 from pathlib import Path
 
 import pytest
@@ -272,6 +273,39 @@ def test_the_gradebook_as_root_grades_sealed_from_no_solutions(tmp_path):
     mounts = Path("/proc/self/mounts").read_text()
     assert str(ROOT) not in mounts and str(subs) not in mounts, mounts
     assert (ROOT / "solutions" / "vpg.py").is_file()
+
+
+@as_the_student
+def test_one_submission_graded_as_root_is_sealed_from_the_solutions_and_its_neighbours(tmp_path):
+    """python -m grader --submission, as root from the full repository, grades as the
+    gradebook does: the reference, in the repository or in the submission beside it, is out
+    of the student's sight; the one beside it, a .zip, gets full marks the same way."""
+    if os.geteuid() != 0:
+        pytest.skip("sealing needs root")
+    subs = tmp_path / "class"
+    (subs / "mallory").mkdir(parents=True)
+    template = (ROOT / "labs" / "vpg.py").read_text()
+    (subs / "mallory" / "vpg.py").write_text(
+        template + STEAL.format(repo=str(ROOT), subs=str(subs))
+    )
+    (subs / "alice").mkdir()
+    (subs / "alice" / "vpg.py").write_text((ROOT / "solutions" / "vpg.py").read_text())
+    with zipfile.ZipFile(subs / "alice.zip", "w") as z:
+        z.write(subs / "alice" / "vpg.py", "alice/vpg.py")
+    scores = {}
+    with reachable_by_others(tmp_path):
+        for name in ("mallory", "alice.zip"):
+            out = tmp_path / f"{name}.json"
+            ran = run_script(
+                "-m", "grader", "--submission", subs / name, "--out", out, "--only", "numbers",
+                "--lab", "vpg", cwd=ROOT, check=0,
+            )  # fmt: skip
+            report = json.loads(out.read_text())
+            assert "sealed from the grader" in report["output"], name
+            assert out.with_name(f"{name}_summary.json").is_file()
+            scores[name] = report["score"]
+            assert f"total: {report['score']:g} / 70" in ran.stdout
+    assert scores == {"mallory": 0, "alice.zip": 70}
 
 
 def test_the_gradebook_not_as_root_says_it_is_unsealed(tmp_path, monkeypatch):

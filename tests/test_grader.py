@@ -316,6 +316,7 @@ def test_cli_writes_results_json_for_a_zip_with_one_lab(tmp_path):
         out,
         "--only",
         "numbers",
+        "--unsealed",  # as root it grades sealed (tests/test_attacks.py)
         cwd=ROOT,
         check=0,
     )
@@ -417,7 +418,7 @@ def test_cli_default_labs_repeatable_lab_and_output_under_data(tmp_path):
     # The default run grades lesson 10's labs; --lab picks others; the report lands in
     # data/grader/ (git-ignored), and what it is doing shows from the start.
     result = run_script(
-        "-m", "grader", "--submission", ROOT / "solutions", "--only", "numbers",
+        "-m", "grader", "--submission", ROOT / "solutions", "--only", "numbers", "--unsealed",
         cwd=tmp_path, check=0,
     )  # fmt: skip
     report = json.loads((tmp_path / "data" / "grader" / "results.json").read_text())
@@ -429,7 +430,7 @@ def test_cli_default_labs_repeatable_lab_and_output_under_data(tmp_path):
     assert (tmp_path / "data" / "grader" / "results_summary.json").is_file()
     result = run_script(
         "-m", "grader", "--submission", ROOT / "solutions", "--only", "numbers", "--lab", "vpg",
-        "--lab", "vpg", "--out", tmp_path / "one.json", cwd=tmp_path, check=0,
+        "--lab", "vpg", "--out", tmp_path / "one.json", "--unsealed", cwd=tmp_path, check=0,
     )  # fmt: skip
     report = json.loads((tmp_path / "one.json").read_text())
     assert {t["name"].split("/")[0] for t in report["tests"]} == {"vpg"}

@@ -155,7 +155,18 @@ def _alive(pid: int) -> bool:
 def test_no_worker_outlives_a_grader_killed_with_sigkill(tmp_path, part):
     folder = submission(tmp_path, HANG_EVERYWHERE, labs=["vpg"])
     grader = subprocess.Popen(
-        [sys.executable, "-m", "grader", "--submission", folder, "--lab", "vpg", "--only", part],
+        [
+            sys.executable,
+            "-m",
+            "grader",
+            "--submission",
+            folder,
+            "--lab",
+            "vpg",
+            "--only",
+            part,
+            "--unsealed",
+        ],  # the grader's own workers: as root it would grade sealed
         cwd=ROOT,
         env=script_env(),
         stdout=subprocess.DEVNULL,
