@@ -13,6 +13,15 @@ def pytest_addoption(parser):
     )
 
 
+def pytest_report_header(config):
+    """Someone else's submission, graded in this process's sight, is unsealed: say so."""
+    from grader.autograder import UNSEALED
+
+    folder = Path(config.getoption("--submission")).resolve()
+    if folder != Path(__file__).resolve().parents[1] / "labs":
+        return f"grading {folder}, {UNSEALED} (python -m grader --submission, as root, seals it)"
+
+
 def pytest_generate_tests(metafunc):
     if "check" in metafunc.fixturenames:
         from grader.grade import CHECKS, CURVE_CHECKS, gradable

@@ -375,6 +375,7 @@ def test_pytest_grader_runs_one_test_per_check():
         check=0,
     )
     assert f"{len(CHECKS)} passed, {len(CURVE_CHECKS)} deselected" in ok.stdout
+    assert "unsealed" in ok.stdout  # another's folder, graded in pytest's own sight
     bad = run_script(
         "-m",
         "pytest",
