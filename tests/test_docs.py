@@ -1,5 +1,6 @@
 """The docs' generated sections are what tools/make_docs.py writes from the code."""
 
+import re
 import subprocess
 import sys
 
@@ -34,3 +35,15 @@ def test_the_flag_table_has_every_flag_and_each_labs_default():
 def test_a_file_without_its_markers_is_an_error_not_a_silent_skip():
     with pytest.raises(SystemExit, match="X.md has no markers for the generated section 'flags'"):
         make_docs.rewritten("no markers here", "flags", "body", "X.md")
+
+
+def test_no_committed_file_names_a_folder_of_the_machine_it_was_made_on():
+    """Committed runs and figures hold paths relative to the repository, or none: the folder a
+    run was made in (its config.json's impl and output_dir) means nothing on another machine."""
+    files = subprocess.run(
+        ["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True
+    ).stdout.split()
+    data = [f for f in files if f.endswith((".json", ".jsonl", ".csv", ".txt"))]
+    machine = re.compile(r'"(/tmp|/work|/home|/root|/Users)/')
+    assert len(data) > 100  # results/ among them
+    assert [f for f in data if machine.search((ROOT / f).read_text(errors="replace"))] == []

@@ -64,6 +64,8 @@ def test_train_test_and_plot_with_the_reference(workdir):
         np.testing.assert_array_equal(table["TotalEnvInteracts"], [400, 800])
         config = json.loads((run / "config.json").read_text())
         assert config["env_id"] == "CartPole-v1" and config["steps_per_epoch"] == 400
+        # Relative to where it ran, as a run committed to results/ must be (no machine's path).
+        assert config["output_dir"] == f"data/e2e_{algo}/e2e_{algo}_s0"
         assert (run / "model.pt").is_file() and (run / "learning_curve.png").is_file()
 
     out = run_script(

@@ -182,7 +182,8 @@ def start_run(config: dict, rollout_steps: int | None = None, lab: Lab | None = 
         tensorboard=config.get("tensorboard", False),
         epochs=config.get("epochs"),
     )
-    logger.save_config({**config, "num_procs": num_procs()})
+    paths = {k: here_relative(config[k]) for k in ("impl", "output_dir") if config.get(k)}
+    logger.save_config({**config, **paths, "num_procs": num_procs()})
     return Run(
         env,
         act_space,
@@ -200,6 +201,14 @@ def start_run(config: dict, rollout_steps: int | None = None, lab: Lab | None = 
         settings={k: config[k] for k in RECORDED_SETTINGS if k in config},
         wrappers=list(config.get("wrappers") or []),
     )
+
+
+def here_relative(path) -> str:
+    """``path`` relative to the working folder where it is inside it (as config.json records
+    it: a run committed to results/ names no machine's folders), else as it is."""
+    path = os.path.abspath(path)
+    here = os.getcwd()
+    return os.path.relpath(path, here) if path.startswith(here + os.sep) else path
 
 
 # The settings that change what a saved policy means, recorded in model.pt beside config.json.
