@@ -26,6 +26,7 @@ from spinup_lite.algos.common import epoch_layout
 from spinup_lite.algos.lab import LabContractError, LoopSettings, described
 from spinup_lite.cli import add_bool_flag
 from spinup_lite.envs import VECTOR_MODES, UnknownEnvError, make_env, resolve_env_id
+from spinup_lite.impl import ROOT as IMPL_ROOT
 from spinup_lite.impl import (
     ImplError,
     display_path,
@@ -115,11 +116,12 @@ def build_parser() -> argparse.ArgumentParser:
         "wrap an env observed through pixels in its preprocessing (spinup_lite/pixels.py: "
         "CarRacing's crop to 84×84, grayscale, action repeat 4 and 4-frame stack)",
     )
+    # The student handout ships no solutions/: its --help offers none.
+    reference = "solutions (the reference), " if (IMPL_ROOT / "solutions").is_dir() else ""
     parser.add_argument(
         "--impl",
         default="labs",
-        help="whose update_rule to run: labs (yours), solutions (the "
-        "reference), or a folder holding <algo>.py",
+        help=f"whose update_rule to run: labs (yours), {reference}or a folder holding <algo>.py",
     )
     parser.add_argument("--data_dir", default="data", help="where experiment folders go")
     add_bool_flag(

@@ -30,7 +30,7 @@ from spinup_lite.algos import get_lab
 from . import curves
 from .autograder import UNSEALED
 from .curves import describe
-from .grade import DEFAULT_LABS, LABS, grade, table, write_reports
+from .grade import DEFAULT_LABS, HANDOUT, LABS, grade, table, write_reports
 from .limits import MIN_WORKER_MB
 from .notebook import NOTEBOOKS
 from .sandbox import SANDBOX
@@ -112,21 +112,24 @@ def curve_settings(labs: list[str]) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(prog="python -m grader", description=__doc__.splitlines()[0])
+    # In the student handout the notebooks' own cells check each answer's form, and the
+    # autograder its value: its grader offers only the labs.
+    notebooks = [] if HANDOUT.is_file() else list(NOTEBOOKS)
     parser.add_argument(
         "--submission",
-        help="folder (or .zip) holding the lab files, e.g. ppo.py (default labs/), "
-        "or the notebook with --lab "
-        + ", --lab ".join(f"{lab} ({nb.filename})" for lab, nb in NOTEBOOKS.items())
-        + " (default notebooks/)",
+        help="folder (or .zip) holding the lab files, e.g. ppo.py (default labs/)"
+        + "".join(
+            f"; with --lab {lab}, its notebook {NOTEBOOKS[lab].filename} (default notebooks/)"
+            for lab in notebooks
+        ),
     )
     parser.add_argument("--only", choices=["numbers", "curves"], help="run part of the checks")
     parser.add_argument(
         "--lab",
-        choices=[*LABS, *NOTEBOOKS],
+        choices=[*LABS, *notebooks],
         action="append",
-        help=f"grade this lab (repeat for several; default: {', '.join(DEFAULT_LABS)}), or "
-        f"a lecture notebook ({', '.join(NOTEBOOKS)}; not in the student handout, where the "
-        "notebooks' own cells check each answer's form and the autograder its value)",
+        help=f"grade this lab (repeat for several; default: {', '.join(DEFAULT_LABS)})"
+        + (f", or a lecture notebook ({', '.join(notebooks)})" if notebooks else ""),
     )
     parser.add_argument(
         "--out", default=str(DEFAULT_OUT), help="where to write results.json (and its summary)"

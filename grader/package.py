@@ -263,11 +263,31 @@ def grade_flags(labs) -> str:
     return "" if list(labs) == list(DEFAULT_LABS) else "".join(f"--lab {lab} " for lab in labs)
 
 
+# What tells course staff how a lab or a notebook is made (tools/make_labs.py,
+# tools/make_notebooks.py): the lines above a lab's docstring, a notebook's closing italic
+# paragraph. The student's copy has neither.
+STAFF_HEADER = re.compile(rb"\A(# Course staff:.*\n)(#.*\n)*")
+STAFF_NOTE = re.compile(r"\s*\*Course staff:.*?\*\s*$", re.S)
+
+
+def student_copy(name: str, data: bytes) -> bytes:
+    """What the handout ships of the tracked file ``name``, whose bytes are ``data``."""
+    if name.startswith("labs/") and name.endswith(".py"):
+        return STAFF_HEADER.sub(b"", data)
+    if name.startswith("notebooks/") and name.endswith(".ipynb"):
+        notebook = json.loads(data)
+        for cell in notebook["cells"]:
+            text = "".join(cell["source"])
+            cell["source"] = STAFF_NOTE.sub("", text).splitlines(keepends=True)
+        return (json.dumps(notebook, indent=1, ensure_ascii=False) + "\n").encode()
+    return data
+
+
 def build_handout(path: Path, labs=DEFAULT_LABS, folder: str = "spinup_lite_lab") -> list[str]:
     files = selected(tracked_files(), HANDOUT_FILES, exclude=HANDOUT_SECRETS)
     with zipfile.ZipFile(path, "w") as z:
         for f in files:
-            add(z, f"{folder}/{f}", (ROOT / f).read_bytes(), f.endswith(".sh"))
+            add(z, f"{folder}/{f}", student_copy(f, (ROOT / f).read_bytes()), f.endswith(".sh"))
         add(z, f"{folder}/README.md", handout_readme(folder, labs))
         add(z, f"{folder}/setup.sh", HANDOUT_SETUP.format(grade_flags=grade_flags(labs)), True)
         add(z, f"{folder}/grader/data/expected.json", json.dumps(visible_expected()))

@@ -75,6 +75,13 @@ def test_the_handout_has_the_visible_checks_and_no_hidden_value(archives):
         "grader/data/handout.json",
     } <= names
     assert "notebooks/actor_critic_by_hand.ipynb" in names
+    for name in sorted(n for n in names if n.startswith("labs/") and n.endswith(".py")):
+        text = z.read(f"spinup_lite_lab/{name}").decode()
+        assert text.startswith('"""'), name  # the lab's docstring first: no note to the staff
+        assert "Course staff" not in text and "solutions/" not in text.split('"""')[1], name
+    for name in sorted(n for n in names if n.endswith(".ipynb")):
+        notebook = json.loads(z.read(f"spinup_lite_lab/{name}"))
+        assert notebook["cells"] and "Course staff" not in json.dumps(notebook), name
     assert "notebooks/natural_gradient.ipynb" in names
     for lab in NOTEBOOKS:  # the notebooks' answers
         assert f"grader/data/{lab}.json" not in names
@@ -433,3 +440,13 @@ def test_a_link_in_the_upload_is_not_followed(sealed_autograder):
     report = gradescope.run_autograder(root)
     loss_v = next(t for t in report["tests"] if t["name"] == "vpg/loss_v")
     assert loss_v["status"] == "failed" and "Permission denied" in loss_v["output"], loss_v
+
+
+def test_the_handouts_help_offers_only_what_the_handout_has(archives, tmp_path):
+    # No reference to train (--impl solutions) and no notebook to grade: neither is in it.
+    archives["handout"].extractall(tmp_path)
+    folder = tmp_path / "spinup_lite_lab"
+    train = run_script(folder / "train.py", "--help", cwd=folder, check=0).stdout
+    assert "--impl" in train and "solutions" not in train
+    grader = run_script("-m", "grader", "--help", cwd=folder, check=0).stdout
+    assert "--lab" in grader and "notebook" not in grader

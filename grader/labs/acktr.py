@@ -161,7 +161,7 @@ CHECKS = check_points(
             V,
             ["precondition:narrow"],
             "precondition: G⁻¹ ∇W A⁻¹ for a [3, 5] layer "
-            "(tests/test_acktr.py checks it against the Kronecker product inverted directly)",
+            "(the reference's agrees with the Kronecker product inverted directly)",
             judge_values("precondition", ("the natural gradient",)),
         ),
         Check(

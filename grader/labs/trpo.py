@@ -196,7 +196,7 @@ CHECKS = check_points(
             V,
             [*_fvp("ratio_one", 0.1), *_fvp("box", 0.1), *_fvp("ratio_one", 0.5)],
             "fisher_vector_product at θ = θ_k, 3 vectors, dampings 0.1 and 0.5 "
-            "(tests/test_trpo.py checks the reference against F formed with autograd)",
+            "(the reference's agrees with F formed in full with autograd)",
             judge_vector("fisher_vector_product"),
         ),
         Check(
