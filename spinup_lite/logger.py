@@ -17,6 +17,7 @@ import os
 
 import numpy as np
 
+from .heartbeat import Heartbeat
 from .mpi import mpi_statistics_scalar, proc_id
 
 
@@ -73,6 +74,8 @@ class EpochLogger:
         self.output_file = None
         self.bar = None
         self.writer = None
+        # Between the table's rows, a line now and then while an epoch runs long.
+        self.heartbeat = Heartbeat() if self.is_root and progress == "table" and not quiet else None
         if self.is_root and output_dir is not None:
             os.makedirs(output_dir, exist_ok=True)
             self.output_file = open(os.path.join(output_dir, "progress.txt"), "w")  # noqa: SIM115
@@ -153,8 +156,8 @@ class EpochLogger:
                 shown = {k: f"{row[k]:.4g}" for k in ("AverageEpRet", "EpLen") if k in row}
                 self.bar.set_postfix(shown, refresh=False)
                 self.bar.update(1)
-            elif not self.quiet:
-                print(format_table(row), flush=True)
+            elif self.heartbeat is not None:
+                self.heartbeat.print(format_table(row))
             if self.output_file is not None:
                 self.output_file.write("\t".join(f"{row[k]:.6g}" for k in self.headers) + "\n")
                 self.output_file.flush()
@@ -165,7 +168,20 @@ class EpochLogger:
                 self.writer.flush()
         return row
 
+    def collecting(self, done: int, total: int) -> None:
+        """The rollout has ``done`` of this process's ``total`` steps (for the heartbeat)."""
+        if self.heartbeat is not None:
+            self.heartbeat.collecting(done, total)
+
+    def updating(self) -> None:
+        """The update runs (for the heartbeat)."""
+        if self.heartbeat is not None:
+            self.heartbeat.updating()
+
     def close(self) -> None:
+        if self.heartbeat is not None:
+            self.heartbeat.stop()
+            self.heartbeat = None
         if self.output_file is not None:
             self.output_file.close()
             self.output_file = None

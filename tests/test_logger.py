@@ -1,4 +1,5 @@
 import json
+import time
 
 import gymnasium as gym
 import numpy as np
@@ -98,3 +99,44 @@ def test_checkpoint_round_trip_loads_with_weights_only(tmp_path, env_id):
     obs, _ = env.reset(seed=0)
     obs = torch.as_tensor(np.asarray(obs, dtype=np.float32))
     torch.testing.assert_close(loaded.v(obs), ac.v(obs))
+
+
+def test_a_long_epoch_says_it_is_alive_between_rows_whose_format_stays(capsys):
+    logger = EpochLogger(None)  # the table on the console: the heartbeat with it
+    beat = logger.heartbeat
+    beat.first_s, beat.every_s = 0.1, 0.3  # seconds of silence before each line
+
+    def printed_until(text: str) -> str:
+        got, deadline = "", time.monotonic() + 60  # the thread wakes twice a second
+        while text not in got and time.monotonic() < deadline:
+            time.sleep(0.05)
+            got += capsys.readouterr().out
+        return got
+
+    logger.collecting(1216, 4000)
+    assert "  epoch 0: collecting, 1216 of 4000 steps (" in printed_until("collecting")
+    logger.updating()
+    assert "  epoch 0: updating, " in printed_until("updating")
+    with beat.lock:  # from here, no line: the row alone, whole
+        beat.first_s = beat.every_s = 3600.0
+    capsys.readouterr()
+    row = log_epoch(logger, 0, [1.0])
+    assert capsys.readouterr().out == format_table(row) + "\n"
+    logger.close()
+    assert not beat.thread.is_alive()
+    assert EpochLogger(None, quiet=True).heartbeat is None  # the grader's training runs
+
+
+def test_the_heartbeat_line_says_where_the_epoch_is():
+    from spinup_lite.heartbeat import Heartbeat
+
+    beat = Heartbeat(first_s=3600.0)
+    beat.collecting(1200, 4000)
+    beat.phase_start -= 40.0  # 1200 steps in 40 s: 30 steps/s, 2800 to go
+    assert beat.line(time.monotonic()) == (
+        "  epoch 0: collecting, 1200 of 4000 steps (30 steps/s, about 93 s to go)"
+    )
+    beat.updating()
+    beat.phase_start -= 45.0
+    assert beat.line(time.monotonic()) == "  epoch 0: updating, 45 s so far"
+    beat.stop()

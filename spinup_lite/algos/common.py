@@ -267,7 +267,10 @@ def collect_experience(run: Run) -> None:
     env, buf, logger, ep = run.env, run.buf, run.logger, run.episodes
     ac = acting_copy(run.ac, run.rng)
     seen = run.obs_norm or (lambda obs, update=True: obs)  # what the policy sees
-    for _ in range(buf.max_size):
+    n = env.num_envs
+    for t in range(buf.max_size):
+        if t % 64 == 0:  # where the rollout is, for the heartbeat: no cost a step
+            logger.collecting(t * n, buf.max_size * n)
         obs = seen(ep.obs)
         a, v, logp = ac.step_batch(obs)
         obs_next, r, terminated, truncated, infos = env.step(a)

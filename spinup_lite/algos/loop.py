@@ -103,6 +103,7 @@ def train(
                     measured = {k: v.detach().clone() for k, v in run.ac.state_dict().items()}
                 data = batch()
                 ctx.pi_old = old_policy(run.ac, data)
+                run.logger.updating()
                 lab.update(impl, data, ctx)
             stop_episodes(run)
             end_epoch(run, epoch, lab.columns, measured, critic=lab.critic)
