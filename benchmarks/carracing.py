@@ -76,7 +76,7 @@ def train_command(dist: str, epochs: int, cpu: int, data_dir: Path = RUNS) -> li
 
 def record_machine(run: Path) -> None:
     """``<run>/machine.json``: the CPU, its cores and the versions the run was made with."""
-    from grader.portability import machine
+    from spinup_lite.machine import machine
 
     about = {**machine(), "cores": os.cpu_count(), "versions": record.versions()}
     (run / "machine.json").write_text(json.dumps(about, indent=1, sort_keys=True) + "\n")

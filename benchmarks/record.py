@@ -44,7 +44,7 @@ def save(name: str, what: str, summary: str, figures: dict) -> Path:
     it was repeated."""
     if str(ROOT) not in sys.path:
         sys.path.insert(0, str(ROOT))
-    from grader.portability import machine
+    from spinup_lite.machine import machine
 
     out = OUT / f"{name}.json"
     records = json.loads(out.read_text()) if out.is_file() else {}

@@ -35,6 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from spinup_lite.algos import LABS
+from spinup_lite.machine import REPRODUCED_ON, machine, same_machine
 from spinup_lite.plot import read_progress
 
 from . import curves
@@ -53,9 +54,7 @@ from .curves import (
 
 RESULTS = BANDS.parent
 SOLUTIONS = curves.ROOT / "solutions"
-MACHINE = RESULTS / "machine.json"
-# What has to match for a run to reproduce bit for bit (grader.portability.machine()).
-SAME_MACHINE = ("cpu", "arch", "torch", "torch_cpu_capability")
+MACHINE = REPRODUCED_ON  # results/machine.json
 
 
 def run_dir(env_id: str, lab: str, seed: int) -> Path:
@@ -111,34 +110,10 @@ def main(argv=None) -> int:
     return 0
 
 
-def this_machine() -> dict:
-    from .portability import machine
-
-    return machine()
-
-
-def same_machine(a: dict, b: dict) -> bool:
-    return all(a.get(k) == b.get(k) for k in SAME_MACHINE)
-
-
-def reproduced_here() -> tuple[bool, str]:
-    """Whether this machine is one the committed runs reproduce on, and a sentence saying
-    which machines those are."""
-    here = this_machine()
-    known = json.loads(MACHINE.read_text())["reproduced_on"] if MACHINE.is_file() else []
-    names = "; ".join(
-        f"{m['cpu']} ({m['torch_cpu_capability']}, torch {m['torch']})" for m in known
-    )
-    return any(same_machine(here, m) for m in known), (
-        f"results/ reproduces bit for bit on {names or 'no recorded machine'}; this is "
-        f"{here['cpu']} ({here['torch_cpu_capability']}, torch {here['torch']})"
-    )
-
-
 def record_machine(made: bool) -> None:
     """Add this machine to machine.json's ``reproduced_on`` (``made``: the runs were made
     here, and no other machine is known to reproduce them any more)."""
-    here = this_machine()
+    here = machine()
     record = json.loads(MACHINE.read_text()) if MACHINE.is_file() and not made else {}
     known = [m for m in record.get("reproduced_on", []) if not same_machine(m, here)]
     record["reproduced_on"] = [*known, here]
@@ -372,7 +347,11 @@ What the reference solutions do on the envs the grader trains them on:
 {solutions}, with the settings of `grader/curves.py` (`ENVS`) and each lab's
 `curves` (`spinup_lite/algos/<lab>.py`), {len(BAND_SEEDS)} seeds each (0 to
 {len(BAND_SEEDS) - 1}). Your own run of `python train.py` with the same
-settings and seed gives the same curve.
+settings and seed gives the same curve, digit for digit, on a machine that
+`machine.json` lists; on another CPU it parts from it after a few epochs, which
+is rounding, not a bug. `python -m spinup_lite.compare RUN REFERENCE` says which,
+and from which epoch (RUN: your run's folder, data/<exp>/<exp>_s0; REFERENCE:
+results/runs/<env>/<lab>/seed0).
 
 Everything here comes from one command (on 2 cores; it runs two trainings at a time):
 

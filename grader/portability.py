@@ -25,11 +25,11 @@ import contextlib
 import json
 import math
 import os
-import platform
 import sys
-from pathlib import Path
 
 import torch
+
+from spinup_lite.machine import cpu_flags, machine
 
 from .cases import DTYPE, in_dtype
 from .checks import what_checks_read
@@ -49,38 +49,6 @@ KERNELS = {
     "avx512": {"ATEN_CPU_CAPABILITY": "avx512"},
     "2 threads": {"SPINUP_GRADER_THREADS": "2"},
 }
-
-
-def cpu_flags() -> set[str]:
-    try:
-        text = Path("/proc/cpuinfo").read_text()
-    except OSError:
-        return set()
-    line = next((ln for ln in text.splitlines() if ln.startswith(("flags", "Features"))), "")
-    return set(line.split(":", 1)[-1].split())
-
-
-def machine() -> dict:
-    """What a measurement was made on: the CPU, its vector extensions, torch's kernels."""
-    model = ""
-    with contextlib.suppress(OSError):
-        model = next(
-            (
-                ln.split(":", 1)[1].strip()
-                for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")
-            ),
-            "",
-        )
-    flags = cpu_flags()
-    return {
-        "cpu": model or platform.processor() or platform.machine(),
-        "arch": platform.machine(),
-        "vector": sorted(f for f in flags if f in {"avx2", "avx512f", "asimd", "sve"}),
-        "torch": torch.__version__,
-        "torch_cpu_capability": torch.backends.cpu.get_cpu_capability(),
-        "python": platform.python_version(),
-    }
 
 
 def kernels() -> dict[str, dict]:

@@ -18,9 +18,9 @@ import statistics
 import sys
 
 from spinup_lite.algos import LABS
+from spinup_lite.machine import machine
 
 from .curves import REFERENCE_CPU, SEEDS, check_name, lab_envs, make_job, train_all
-from .portability import machine
 from .sandbox import ROOT
 
 

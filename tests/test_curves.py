@@ -280,8 +280,9 @@ def test_the_committed_reference_runs_are_what_the_reference_trains(lab, tmp_pat
     # solutions/ or to the training loop shows here; rerun python -m grader.make_results after.
     # Bit for bit only on a machine that results/machine.json says they reproduce on.
     from grader import make_results
+    from spinup_lite.machine import reproduced_here
 
-    here, which = make_results.reproduced_here()
+    here, which = reproduced_here()
     if not here:
         pytest.skip(f"{which}: another CPU's kernels round differently (a new machine is added "
                     "by python -m grader.make_results --verify)")  # fmt: skip

@@ -140,7 +140,6 @@ def test_the_expected_values_come_from_the_reference():
 
 @on_the_mutant_runs
 def test_the_mistakes_feedback_comes_from_the_mutants(mutant_results):
-    from grader import make_results
     from grader.make_expected import (
         MISTAKES,
         fingerprint_line,
@@ -161,7 +160,9 @@ def test_the_mistakes_feedback_comes_from_the_mutants(mutant_results):
     counts = fingerprints(ran, committed, expected)
     assert counts["other"] == 0, counts  # on any CPU
     readme = (ROOT / "grader" / "README.md").read_text()
-    if make_results.reproduced_here()[0]:
+    from spinup_lite.machine import reproduced_here
+
+    if reproduced_here()[0]:
         assert fingerprint_line(counts) in readme
     else:  # another CPU's kernels: a mutant whose outputs round differently goes unnamed
         told = re.search(r"Of the (\d+) visible checks", readme)

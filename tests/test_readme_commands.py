@@ -8,7 +8,8 @@ plays one episode per condition, the commands that regenerate results/ rebuild f
 runs there, and a benchmark, a command that measures or regenerates for minutes
 (its output is checked by the tests of what it writes), or a bare tool name
 shows its --help. A command that an earlier README gives too runs there only. Placeholders
-(DIR, path/to/folder, submission.zip, submissions/, mylab) stand for real things.
+(DIR, path/to/folder, submission.zip, submissions/, RUN, REFERENCE, mylab) stand for real
+things.
 """
 
 from __future__ import annotations
@@ -62,6 +63,8 @@ def as_run(command: str, copy: Path) -> str | None:
         "/autograder/submission": "solutions",
         "/autograder/results/results.json": "out/autograder/results.json",
         "their/results.json": "out/their/results.json",
+        "RUN": "results/runs/CartPole-v1/ppo/seed0",  # a run compared with itself
+        "REFERENCE": "results/runs/CartPole-v1/ppo/seed0",
     }
     words = [replace.get(w, w) for w in words]
     tool = words[1] if words[1] != "-m" else words[2]
