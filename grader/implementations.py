@@ -13,14 +13,13 @@ from __future__ import annotations
 from pathlib import Path
 
 from .selftest import ALTERNATIVES, MUTANTS
+from .solution_markers import without_markers
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def materialise(name: str, folder: Path) -> Path:
     """Write mutant or alternative ``name`` as ``folder/<lab>.py``; returns the folder."""
-    from tools.solution_markers import without_markers
-
     lab, what, edits = {**MUTANTS, **ALTERNATIVES}[name]
     source = without_markers((ROOT / "solutions" / f"{lab}.py").read_text())
     for old, new in edits:

@@ -69,6 +69,7 @@ INSTRUCTOR_ONLY = tuple(
         "lab_sheet",
         "portability",
         "reference_cpu",
+        "solution_markers",
     )
 ) + ("grader/package.py",)
 AUTOGRADER = ("grader/", "spinup_lite/", "results/bands.json", "pyproject.toml")

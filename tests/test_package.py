@@ -19,8 +19,8 @@ from grader.autograder import SECRETS, STUDENT
 from grader.checks import SEALED, what_checks_read
 from grader.labs import CHECKS
 from grader.notebook import NOTEBOOKS
+from grader.solution_markers import split_regions
 from spinup_lite.algos import LABS
-from tools.solution_markers import split_regions
 
 from . import gradescope
 from .helpers import ROOT, WATCHERS, as_the_student, run_script

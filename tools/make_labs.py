@@ -20,8 +20,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script: tools/ is on the path, the root is not
     sys.path.insert(0, str(ROOT))
+from grader.solution_markers import split_regions  # noqa: E402
 from spinup_lite.algos import LABS  # noqa: E402
-from tools.solution_markers import split_regions  # noqa: E402
 
 DEF = re.compile(r"^\s*def (\w+)\(", re.MULTILINE)
 

@@ -54,7 +54,7 @@ import nbformat
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # run as a script: tools/ is on the path, the root is not
     sys.path.insert(0, str(ROOT))
-from tools.solution_markers import split_regions  # noqa: E402  (the labs' solution markers)
+from grader.solution_markers import split_regions  # noqa: E402  (the labs' solution markers)
 
 CELL = re.compile(r"^# %%(?: \[(?P<kind>[a-z ]+)\])?\s*$")
 KINDS = {
