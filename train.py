@@ -13,6 +13,7 @@ row per epoch), config.json, model.pt (the last epoch's policy), model_best.pt
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import re
 import shutil
@@ -24,6 +25,7 @@ from spinup_lite.actor_critic import ACTIVATIONS
 from spinup_lite.algos import LABS, get_lab, train
 from spinup_lite.algos.common import epoch_layout
 from spinup_lite.algos.lab import LabContractError, LoopSettings, described
+from spinup_lite.algos.resume import saved_epochs
 from spinup_lite.cli import add_bool_flag
 from spinup_lite.envs import VECTOR_MODES, UnknownEnvError, make_env, resolve_env_id
 from spinup_lite.impl import ROOT as IMPL_ROOT
@@ -58,20 +60,21 @@ def lab_defaults(of) -> str:
     return most + "".join(f"; {n} {v}" for n, v in zip(LABS, values) if v != most)
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(resuming: bool = False) -> argparse.ArgumentParser:
+    """train.py's flags; ``resuming`` (--resume): the env and the lab come from the run."""
     parser = argparse.ArgumentParser(
         description="Train a lab's algorithm on a Gymnasium environment, Spinning Up style.",
         formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     parser.add_argument(
         "--env",
-        required=True,
+        required=not resuming,
         help="Gymnasium id, e.g. CartPole-v1; the lab sheet's old ids (LunarLander-v2, "
         "Pendulum-v0, ...) are mapped to today's, with a notice",
     )
     parser.add_argument(
         "--algo",
-        required=True,
+        required=not resuming,
         choices=sorted(LABS),
         help="the lab: " + ", ".join(f"{n} ({lab.title})" for n, lab in LABS.items()),
     )
@@ -126,6 +129,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--data_dir", default="data", help="where experiment folders go")
     add_bool_flag(
         parser, "--overwrite", False, "replace an existing run folder instead of stopping"
+    )
+    add_bool_flag(
+        parser,
+        "--resume",
+        False,
+        "go on with the run --exp_name (and --seed, --data_dir) from its last finished epoch, "
+        "with the settings it started with: python train.py --exp_name X --resume",
     )
     add_bool_flag(
         parser,
@@ -301,6 +311,17 @@ def check_before_start(args):
     if todo:
         sys.exit(unfinished_message(impl, todo, args.algo))
     out = run_dir(args)
+    if args.resume:
+        done = saved_epochs(out)
+        if done is None:
+            sys.exit(
+                f"error: {display_path(out)} holds no state to resume from (a run saves one at "
+                "each epoch's end; this one finished none, or was made before --resume)"
+            )
+        if done >= args.epochs:
+            sys.exit(f"error: {display_path(out)} has finished all its {args.epochs} epochs")
+        print(f"Resuming {display_path(out)} at epoch {done} of {args.epochs}.", flush=True)
+        return impl
     if os.path.exists(out):
         if not args.overwrite:
             sys.exit(
@@ -338,6 +359,7 @@ def algo_kwargs(args) -> dict:
         vector=args.vector,
         preprocess=args.preprocess,
         output_dir=run_dir(args),
+        resume=args.resume,
         progress=args.progress,
         tensorboard=args.tensorboard,
     )
@@ -352,9 +374,60 @@ def remove_if_empty(output_dir: str) -> None:
             os.rmdir(parent)
 
 
+# What --resume may be given with: where the run is, and how the console shows it.
+RESUME_FLAGS = {
+    "--exp_name",
+    "--seed",
+    "--data_dir",
+    "--resume",
+    "--no_plot",
+    "--progress",
+    "--help",
+}
+
+
+def resumed_settings(argv: list[str]) -> dict | None:
+    """With --resume, the flags' values that the run's config.json records (None without)."""
+    pre = argparse.ArgumentParser(add_help=False)
+    pre.add_argument("--exp_name")
+    pre.add_argument("--seed", type=int, default=0)
+    pre.add_argument("--data_dir", default="data")
+    add_bool_flag(pre, "--resume", False, "")
+    known, _ = pre.parse_known_args(argv)
+    if not known.resume:
+        return None
+    if known.exp_name is None:
+        sys.exit("error: --resume needs the --exp_name of the run to go on with")
+    others = sorted({w.split("=")[0] for w in argv if w.startswith("--")} - RESUME_FLAGS)
+    if others:
+        sys.exit(
+            f"error: --resume goes on with the settings the run started with; leave out "
+            f"{', '.join(others)}"
+        )
+    config_file = os.path.join(run_dir(known), "config.json")
+    if not os.path.isfile(config_file):
+        sys.exit(f"error: nothing to resume: no run at {display_path(run_dir(known))}")
+    with open(config_file) as f:
+        config = json.load(f)
+    given = {
+        "env": config["env_id"], "algo": config["algo"], "act": config["activation"],
+        "num_envs": config["num_envs"], "vector": config["vector"],
+        "preprocess": config["preprocess"], "impl": config["impl"], "cpu": config["num_procs"],
+        "tensorboard": config["tensorboard"],
+    }  # fmt: skip
+    lab = get_lab(config["algo"])
+    given |= {flag_of(name): config[name] for name in lab.setting_fields() if name in config}
+    return given
+
+
 def parse_args(argv=None):
-    """The command line, with a --preset's settings as defaults that explicit flags override."""
-    parser = build_parser()
+    """The command line, with a --preset's settings as defaults that explicit flags override
+    (with --resume: the run's own settings)."""
+    argv = sys.argv[1:] if argv is None else list(argv)
+    resumed = resumed_settings(argv)
+    parser = build_parser(resuming=resumed is not None)
+    if resumed is not None:
+        parser.set_defaults(**resumed)
     args = parser.parse_args(argv)
     if args.preset:
         parser.set_defaults(**{flag_of(k): v for k, v in PRESETS[args.preset].items()})
@@ -392,7 +465,13 @@ def main(argv=None) -> int:
             n = completed_epochs(out)
             print(
                 f"\nInterrupted after {n} epoch(s). Kept {display_path(out)}: progress.txt "
-                f"has {n} row(s)" + (" and model.pt holds the last finished epoch." if n else "."),
+                f"has {n} row(s)"
+                + (
+                    " and model.pt holds the last finished epoch; "
+                    f"python train.py {resume_flags(args)} goes on from there."
+                    if n
+                    else "."
+                ),
                 file=sys.stderr,
             )
             if n and not args.no_plot:
@@ -440,6 +519,14 @@ def main(argv=None) -> int:
             png = save_curve(out, show=True)
             print(f"  {os.path.basename(png)}  AverageEpRet against TotalEnvInteracts")
     return 0
+
+
+def resume_flags(args) -> str:
+    """The flags that resume this run."""
+    words = ["--exp_name", args.exp_name]
+    words += ["--seed", str(args.seed)] if args.seed != 0 else []
+    words += ["--data_dir", args.data_dir] if args.data_dir != "data" else []
+    return " ".join([*words, "--resume"])
 
 
 def save_curve(out: str, show: bool) -> str:

@@ -125,6 +125,7 @@ def train_one(algo: str, env_id: str, seed: int, steps: int, folder: str) -> dic
     )
     (out / "model.pt").unlink(missing_ok=True)  # the tables are what the report reads
     (out / "model_best.pt").unlink(missing_ok=True)
+    (out / "resume.pt").unlink(missing_ok=True)
     return summarise_run(out)
 
 

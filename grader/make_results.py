@@ -194,7 +194,7 @@ def run_reference(jobs: list[dict]):
     )
     wall = time.time() - start
     for job, result in zip(jobs, results):
-        for weights in ("model.pt", "model_best.pt"):
+        for weights in ("model.pt", "model_best.pt", "resume.pt"):
             (Path(job["output_dir"]) / weights).unlink(missing_ok=True)
         if "score" in result:
             evaluated = {k: result[k] for k in ("evaluated", "score")}

@@ -173,6 +173,14 @@ class OneEnv(VectorEnv):
     def _batch(self, obs):
         return np.asarray([obs], dtype=self.observation_space.dtype)
 
+    def get_attr(self, name: str) -> tuple:
+        """As SyncVectorEnv's: the attribute of each sub-env (its random stream, say)."""
+        return (getattr(self.env, name),)
+
+    def set_attr(self, name: str, values) -> None:
+        """As SyncVectorEnv's: one value for each sub-env, or one for all."""
+        setattr(self.env, name, values[0] if isinstance(values, list | tuple) else values)
+
     def reset(self, *, seed=None, options=None):
         options = dict(options or {})
         mask = options.pop("reset_mask", None)

@@ -53,6 +53,7 @@ class EpochLogger:
         tensorboard: also write each row to ``<output_dir>/tb`` (``torch.utils.tensorboard``),
             one scalar per column at step TotalEnvInteracts.
         epochs: how many rows the run will write (the bar's length).
+        resume: append to the run's progress.txt (a resumed run's), whose columns it keeps.
     """
 
     def __init__(
@@ -62,6 +63,7 @@ class EpochLogger:
         progress: str = "table",
         tensorboard: bool = False,
         epochs: int | None = None,
+        resume: bool = False,
     ):
         if progress not in ("table", "bar"):
             raise ValueError(f"progress must be 'table' or 'bar', not {progress!r}")
@@ -78,7 +80,11 @@ class EpochLogger:
         self.heartbeat = Heartbeat() if self.is_root and progress == "table" and not quiet else None
         if self.is_root and output_dir is not None:
             os.makedirs(output_dir, exist_ok=True)
-            self.output_file = open(os.path.join(output_dir, "progress.txt"), "w")  # noqa: SIM115
+            path = os.path.join(output_dir, "progress.txt")
+            if resume and os.path.isfile(path):
+                with open(path) as f:
+                    self.headers = f.readline().rstrip("\n").split("\t") or None
+            self.output_file = open(path, "a" if resume else "w")  # noqa: SIM115
         if self.is_root and progress == "bar" and not quiet:
             from tqdm import tqdm
 
@@ -167,6 +173,21 @@ class EpochLogger:
                     self.writer.add_scalar(key, value, global_step=step)
                 self.writer.flush()
         return row
+
+    def keep_rows(self, n: int) -> None:
+        """Keep progress.txt's first ``n`` rows: a resumed run goes on from its ``n``-th epoch,
+        and a row written after the state it resumes from is written again."""
+        if self.heartbeat is not None:
+            self.heartbeat.epoch = n
+        if self.output_file is None:
+            return
+        path = self.output_file.name
+        self.output_file.close()
+        with open(path) as f:
+            lines = f.readlines()
+        with open(path, "w") as f:
+            f.writelines(lines[: 1 + n])
+        self.output_file = open(path, "a")  # noqa: SIM115
 
     def collecting(self, done: int, total: int) -> None:
         """The rollout has ``done`` of this process's ``total`` steps (for the heartbeat)."""

@@ -80,6 +80,8 @@ def as_run(command: str, copy: Path) -> str | None:
         "grader.make_expected",  # minutes (every mutant); tests/test_grader.py checks its output
     ):
         words.append("--help")  # measurements of minutes: README's Numbers section
+    elif "--resume" in words:
+        words.append("--help")  # the run it would go on with finished its one epoch
     elif "--verify" in words:
         words[words.index("--verify")] = "--help"  # retrains every lab's first epochs
     elif tool == "train.py":

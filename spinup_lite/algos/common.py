@@ -104,7 +104,9 @@ def epoch_layout(
     return per_env, n_steps or per_env
 
 
-def start_run(config: dict, rollout_steps: int | None = None, lab: Lab | None = None) -> Run:
+def start_run(
+    config: dict, rollout_steps: int | None = None, lab: Lab | None = None, resume: bool = False
+) -> Run:
     """Seed, build the env, the actor-critic, the buffer and the logger from an algorithm's args.
 
     ``config["wrappers"]`` is the env's preprocessing stack (:mod:`spinup_lite.pixels`).
@@ -181,6 +183,7 @@ def start_run(config: dict, rollout_steps: int | None = None, lab: Lab | None = 
         progress=config.get("progress", "table"),
         tensorboard=config.get("tensorboard", False),
         epochs=config.get("epochs"),
+        resume=resume,
     )
     paths = {k: here_relative(config[k]) for k in ("impl", "output_dir") if config.get(k)}
     logger.save_config({**config, **paths, "num_procs": num_procs()})

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from ..envs import resolve_env_id
 from ..pixels import preprocessing
+from . import resume as resume_state
 from .common import (
     close_run,
     collect_experience,
@@ -39,6 +40,7 @@ def train(
     progress: str = "table",
     tensorboard: bool = False,
     on_epoch=None,
+    resume: bool = False,
     **settings,
 ) -> list[dict]:
     """Train ``lab`` with the student's ``impl``; returns the logged rows, one per epoch.
@@ -64,6 +66,8 @@ def train(
         on_epoch: if given, called as ``on_epoch(epoch, ac, obs_norm)`` after each epoch's
             update, ``obs_norm`` the ``--norm_obs`` statistics or None (the grader saves
             snapshots of the policy with it).
+        resume: go on from the state the run in ``output_dir`` saved after its last
+            finished epoch (:mod:`spinup_lite.algos.resume`), appending to its progress.txt.
         settings: any of the lab's settings (the fields of ``lab.settings``: a
             :class:`~spinup_lite.algos.lab.LoopSettings`), by name; the rest keep the
             lab's defaults.
@@ -85,12 +89,13 @@ def train(
         tensorboard=tensorboard,
         **{**settings, "hidden_sizes": list(settings["hidden_sizes"])},
     )
-    run = start_run(config, rollout_steps=settings.get("n_steps"), lab=lab)
+    run = start_run(config, rollout_steps=settings.get("n_steps"), lab=lab, resume=resume)
     ctx = UpdateContext.build(lab, run.ac, run.logger, settings)
+    first = resume_state.restore(run, ctx) if resume else 0
     batch = lab.batch_of(run.buf)
     updates = settings["epochs"] * run.rollouts_per_epoch
     try:
-        for epoch in range(settings["epochs"]):
+        for epoch in range(first, settings["epochs"]):
             start_episodes(run)
             measured = None
             for rollout in range(run.rollouts_per_epoch):
@@ -107,6 +112,7 @@ def train(
                 lab.update(impl, data, ctx)
             stop_episodes(run)
             end_epoch(run, epoch, lab.columns, measured, critic=lab.critic)
+            resume_state.save(run, ctx, epoch)
             if on_epoch is not None:
                 on_epoch(epoch, run.ac, run.obs_norm)
     finally:
