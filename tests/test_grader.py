@@ -376,7 +376,6 @@ def test_pytest_grader_runs_one_test_per_check():
         check=0,
     )
     assert f"{len(CHECKS)} passed, {len(CURVE_CHECKS)} deselected" in ok.stdout
-    assert "unsealed" in ok.stdout  # another's folder, graded in pytest's own sight
     bad = run_script(
         "-m",
         "pytest",
@@ -549,3 +548,15 @@ def test_the_report_says_what_it_did_not_grade(monkeypatch, tmp_path):
         if c.lab == "ppo" and c.visibility == "hidden":
             assert f"{c.name} ({c.points:g} points): {c.description()}" in report, c.name
     assert not any(c.visibility == "hidden" for c in (g.check for g in graded))
+
+
+def test_pytest_grader_says_in_its_header_that_another_folder_is_graded_unsealed():
+    from types import SimpleNamespace
+
+    from grader import conftest
+
+    def config(folder):
+        return SimpleNamespace(getoption=lambda name: str(folder))
+
+    assert "unsealed" in conftest.pytest_report_header(config(ROOT / "solutions"))
+    assert conftest.pytest_report_header(config(ROOT / "labs")) is None  # the student's own
