@@ -284,9 +284,19 @@ def judge_graph(fn, own, other):
 
 
 def judge_data_unchanged(results, expected, check):
+    from .labs import TASKS  # here: grader/labs imports this module
+
     for tid in check.tasks:
         out, err = _outputs(results, tid)
         if out is not None and not out["data_unchanged"]:
+            task = TASKS[check.lab][tid]
+            if task["kind"] == "function":  # named as the function's docstring names them
+                given = " or ".join(name for name in task["inputs"] if name)
+                return Result(
+                    False,
+                    f"your {task['function']} changed its argument {given} in place (task "
+                    f"{tid}); compute new tensors instead of writing into the ones it is given.",
+                )
             return Result(
                 False,
                 f"your code changed the batch `data` in place (task {tid}); "

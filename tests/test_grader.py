@@ -560,3 +560,17 @@ def test_pytest_grader_says_in_its_header_that_another_folder_is_graded_unsealed
 
     assert "unsealed" in conftest.pytest_report_header(config(ROOT / "solutions"))
     assert conftest.pytest_report_header(config(ROOT / "labs")) is None  # the student's own
+
+
+def test_an_argument_changed_in_place_is_named_as_the_docstring_names_it():
+    # damped_inverses(A, G, damping) that adds the damping into A itself: A named, not data.
+    check = next(c for c in CHECKS if c.name == "acktr/data_unchanged")
+    results = {
+        tid: {"outputs": {"data_unchanged": tid != "inverses:narrow"}} for tid in check.tasks
+    }
+    verdict = check.judge(results, {}, check)
+    assert not verdict.passed
+    assert "your damped_inverses changed its argument A or G in place" in verdict.message
+    results["inverses:narrow"]["outputs"]["data_unchanged"] = True
+    results["update:discrete"]["outputs"]["data_unchanged"] = False
+    assert "the batch `data`" in check.judge(results, {}, check).message
