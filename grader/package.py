@@ -251,12 +251,50 @@ def handout_readme(folder: str, labs) -> str:
 
     named = [f"{get_lab(lab).title} (`labs/{lab}.py`)" for lab in labs]
     return HANDOUT_README.read_text().format(
+        labs_table=labs_table(labs),
         title="spinup_lite: " + " and ".join(f"the {lab} lab" for lab in labs),
         lab_list=", ".join(named[:-1]) + " and " + named[-1] if len(named) > 1 else named[0],
         folder=folder,
         first=labs[0],
         grade=f"python -m grader {grade_flags(labs)}".strip(),
     )
+
+
+SEALED_BENCH = ROOT / "results" / "bench" / "deployment_sealed.json"
+
+
+def labs_table(labs) -> str:
+    """The handout README's table of its labs: the file, the flags, what the grader trains,
+    and how long one lab's grading took sealed on one core (benchmarks/deployment.py)."""
+    from spinup_lite.algos import get_lab
+
+    from .curves import SEEDS, lab_envs, settings
+
+    measured, machine = {}, None
+    records = json.loads(SEALED_BENCH.read_text()) if SEALED_BENCH.is_file() else {}
+    for command, record in records.items():
+        if "--lab" in command:  # one lab at a time
+            machine = record["machine"]["cpu"]
+            measured |= {lab: f["wall_s"] for lab, f in record["figures"].items()}
+    rows = [
+        "| lab | your file | train it with | grade it with | the grader trains it on "
+        "| its grading, on one core |",
+        "|---|---|---|---|---|---|",
+    ]
+    for lab in labs:
+        envs = ", ".join(f"{e} ({settings(lab, e)['epochs']} epochs)" for e in lab_envs(lab))
+        took = f"about {measured[lab]:.0f} s" if lab in measured else "not measured"
+        rows.append(
+            f"| {get_lab(lab).title} | `labs/{lab}.py` | `--algo {lab}` | `--lab {lab}` "
+            f"| {envs}, seeds {', '.join(map(str, SEEDS))} | {took} |"
+        )
+    note = (
+        f"\n\nThe grading times are the reference's, one lab at a time, measured on {machine}; "
+        "Gradescope's default half a CPU takes about twice as long."
+        if machine
+        else ""
+    )
+    return "\n".join(rows) + note
 
 
 def grade_flags(labs) -> str:
@@ -285,7 +323,9 @@ def student_copy(name: str, data: bytes) -> bytes:
 
 
 def build_handout(path: Path, labs=DEFAULT_LABS, folder: str = "spinup_lite_lab") -> list[str]:
-    files = selected(tracked_files(), HANDOUT_FILES, exclude=HANDOUT_SECRETS)
+    # The assignment's labs only: a template of a lab it does not grade is another course.
+    others = tuple(f"labs/{lab}.py" for lab in LABS if lab not in labs)
+    files = selected(tracked_files(), HANDOUT_FILES, exclude=(*HANDOUT_SECRETS, *others))
     with zipfile.ZipFile(path, "w") as z:
         for f in files:
             add(z, f"{folder}/{f}", student_copy(f, (ROOT / f).read_bytes()), f.endswith(".sh"))

@@ -75,6 +75,11 @@ def test_the_handout_has_the_visible_checks_and_no_hidden_value(archives):
         "grader/data/handout.json",
     } <= names
     assert "notebooks/actor_critic_by_hand.ipynb" in names
+    # The assignment's labs, and no other lab's template; its README's table names each.
+    assert {n for n in names if n.startswith("labs/")} == {"labs/ppo.py", "labs/vpg.py"}
+    readme = z.read("spinup_lite_lab/README.md").decode()
+    for lab in ("ppo", "vpg"):
+        assert f"| `labs/{lab}.py` | `--algo {lab}` | `--lab {lab}` |" in readme, lab
     for name in sorted(n for n in names if n.startswith("labs/") and n.endswith(".py")):
         text = z.read(f"spinup_lite_lab/{name}").decode()
         assert text.startswith('"""'), name  # the lab's docstring first: no note to the staff
