@@ -389,6 +389,10 @@ def test_pytest_grader_runs_one_test_per_check():
         check=1,
     )
     assert "not written yet" in bad.stdout
+    # Each failure's message once, with what its check checks, and no assertion noise.
+    failed = bad.stdout.count("FAILED grader/")
+    assert failed and bad.stdout.count("\nChecks: ") == failed
+    assert "Checks: loss_v value" in bad.stdout and "AssertionError" not in bad.stdout
 
 
 @as_the_student  # as root it grades sealed, as the autograder's user
