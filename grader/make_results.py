@@ -267,8 +267,9 @@ def _overlaps(what: str, labs, envs) -> bool:
     return bool(set(their_labs) & set(labs)) and bool(set(their_envs) & set(envs))
 
 
-def train_command(lab: str, env_id: str, seed: int = 0) -> str:
-    """The train.py command line that trains the reference with these settings."""
+def train_command(lab: str, env_id: str, seed: int = 0, impl: str = "solutions") -> str:
+    """The train.py command line that trains ``impl`` (the reference; the student's lab:
+    ``"labs"``, train.py's default) with these settings."""
     flags = {"hidden_sizes": "--hid"}
     args = []
     for key, value in settings(lab, env_id).items():
@@ -276,8 +277,9 @@ def train_command(lab: str, env_id: str, seed: int = 0) -> str:
         args.append(f"{flags.get(key, '--' + key)} {value}")
     name = f"ref_{lab}_{env_id.split('-')[0].lower()}"
     return (
-        f"python train.py --env {env_id} --algo {lab} --exp_name {name} --impl solutions "
-        f"{' '.join(args)} --seed {seed}"
+        f"python train.py --env {env_id} --algo {lab} --exp_name {name} "
+        + ("" if impl == "labs" else f"--impl {impl} ")
+        + f"{' '.join(args)} --seed {seed}"
     )
 
 
@@ -319,7 +321,10 @@ def comparisons(bands: dict) -> str:
     return "".join(sections)
 
 
-def readme(bands: dict) -> str:
+def readme(bands: dict, student_labs=None) -> str:
+    """results/README.md; with ``student_labs``, the student handout's copy: for those labs,
+    its commands train the student's own lab, and it names no instructor's command."""
+    student = student_labs is not None
     rows = [
         "| env | lab | settings (beyond the lab defaults) | learning score, mean ± sd | "
         "final AverageEpRet, mean ± sd | grading threshold | median s per run |",
@@ -338,9 +343,34 @@ def readme(bands: dict) -> str:
                 f"{b['threshold']:.1f} | {b['median_seconds']:.1f} |"
             )
     pairs = graded_pairs(bands["labs"], ENVS)
-    commands = [f"    {train_command(lab, env_id)}" for env_id, lab in pairs]
+    commands = [
+        f"    {train_command(lab, env_id, impl='labs' if student else 'solutions')}"
+        for env_id, lab in pairs
+        if not student or lab in student_labs
+    ]
     walls = "\n".join(f"- {what}: {s} s wall" for what, s in bands["wall_seconds"].items())
     solutions = ", ".join(f"`solutions/{lab}.py`" for lab in bands["labs"])
+    if student:
+        solutions = "the course's own solution of each lab"
+    made = (
+        "What this folder holds:"
+        if student
+        else "Everything here comes from one command (on 2 cores; it runs two trainings at a "
+        "time):\n\n    python -m grader.make_results"
+    )
+    verify = "" if student else " (`python -m grader.make_results --verify` adds one)"
+    sheet = "" if student else " (`python -m grader.lab_sheet`)"
+    calibration = (
+        ""
+        if student
+        else " (`python -m grader.calibrate`; the tables are in\n  `grader/README.md`)"
+    )
+    train_yours = (
+        "To train your lab with the reference's settings (seed 0 here):"
+        if student
+        else "To train one of these yourself (seed 0 here; your own lab with `--impl labs`,\n"
+        "the default, once it is written):"
+    )
     return f"""# Expected results
 
 What the reference solutions do on the envs the grader trains them on:
@@ -353,16 +383,14 @@ is rounding, not a bug. `python -m spinup_lite.compare RUN REFERENCE` says which
 and from which epoch (RUN: your run's folder, data/<exp>/<exp>_s0; REFERENCE:
 results/runs/<env>/<lab>/seed0).
 
-Everything here comes from one command (on 2 cores; it runs two trainings at a time):
-
-    python -m grader.make_results
+{made}
 
 - `lesson_10_results_<env>.png`: AverageEpRet against TotalEnvInteracts, every
   lab, mean ± std over the seeds. The legend names the settings in which the
   labs' runs differ (VPG's larger pi_lr, say).
 - `runs/<env>/<lab>/seed<k>/progress.txt` and `config.json`: each reference run.
-- `machine.json`: the CPUs and versions on which these runs reproduce bit for bit
-  (`python -m grader.make_results --verify` adds one). Elsewhere the same seed gives
+- `machine.json`: the CPUs and versions on which these runs reproduce bit for
+  bit{verify}. Elsewhere the same seed gives
   a curve from the same distribution, not the same digits: another CPU's kernels
   round differently, and training amplifies it.
 - `bands.json`: what the grader's learning-curve checks compare with. The
@@ -371,19 +399,16 @@ Everything here comes from one command (on 2 cores; it runs two trainings at a t
   run's table); a submission passes when its score averaged over the grading seeds
   ({", ".join(map(str, SEEDS))}) reaches mean − {Z:g} · sd₋ / √{len(SEEDS)}, where sd₋
   (`sd_below`) is the spread of the seeds below the mean, scaled to estimate the sd.
-- `lab_sheet/`: the lab sheet's CartPole-v1 transcripts, reproduced
-  (`python -m grader.lab_sheet`).
+- `lab_sheet/`: the lab sheet's CartPole-v1 transcripts, reproduced{sheet}.
 - `calibration/`: how often the reference fails these checks, and which wrong
-  implementations they catch (`python -m grader.calibrate`; the tables are in
-  `grader/README.md`).
+  implementations they catch{calibration}.
 
 {chr(10).join(rows)}
 {comparisons(bands)}
 How long it took on this machine (2 cores, both busy):
 {walls}
 
-To train one of these yourself (seed 0 here; your own lab with `--impl labs`,
-the default, once it is written):
+{train_yours}
 
 {chr(10).join(commands)}
 """

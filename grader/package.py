@@ -263,6 +263,14 @@ def handout_readme(folder: str, labs) -> str:
 SEALED_BENCH = ROOT / "results" / "bench" / "deployment_sealed.json"
 
 
+def student_results_readme(labs) -> str:
+    """The handout's results/README.md (``make_results.readme``'s student copy)."""
+    from .curves import BANDS
+    from .make_results import readme
+
+    return readme(json.loads(BANDS.read_text()), student_labs=list(labs))
+
+
 def labs_table(labs) -> str:
     """The handout README's table of its labs: the file, the flags, what the grader trains,
     and how long one lab's grading took sealed on one core (benchmarks/deployment.py)."""
@@ -325,11 +333,14 @@ def student_copy(name: str, data: bytes) -> bytes:
 def build_handout(path: Path, labs=DEFAULT_LABS, folder: str = "spinup_lite_lab") -> list[str]:
     # The assignment's labs only: a template of a lab it does not grade is another course.
     others = tuple(f"labs/{lab}.py" for lab in LABS if lab not in labs)
-    files = selected(tracked_files(), HANDOUT_FILES, exclude=(*HANDOUT_SECRETS, *others))
+    # results/README.md as the student reads it: their own lab's commands, no instructor's.
+    own = ("results/README.md",)
+    files = selected(tracked_files(), HANDOUT_FILES, exclude=(*HANDOUT_SECRETS, *others, *own))
     with zipfile.ZipFile(path, "w") as z:
         for f in files:
             add(z, f"{folder}/{f}", student_copy(f, (ROOT / f).read_bytes()), f.endswith(".sh"))
         add(z, f"{folder}/README.md", handout_readme(folder, labs))
+        add(z, f"{folder}/results/README.md", student_results_readme(labs))
         add(z, f"{folder}/setup.sh", HANDOUT_SETUP.format(grade_flags=grade_flags(labs)), True)
         add(z, f"{folder}/grader/data/expected.json", json.dumps(visible_expected()))
         add(z, f"{folder}/{HANDOUT_MARKER}", json.dumps({"visible_only": True}))

@@ -80,6 +80,11 @@ def test_the_handout_has_the_visible_checks_and_no_hidden_value(archives):
     readme = z.read("spinup_lite_lab/README.md").decode()
     for lab in ("ppo", "vpg"):
         assert f"| `labs/{lab}.py` | `--algo {lab}` | `--lab {lab}` |" in readme, lab
+    # results/README.md as a student reads it: their own lab's commands, no instructor's.
+    results = z.read("spinup_lite_lab/results/README.md").decode()
+    assert "python train.py --env CartPole-v1 --algo ppo --exp_name ref_ppo_cartpole" in results
+    assert "--algo acktr" not in results and "--impl solutions" not in results
+    assert not re.search(r"python -m grader\.(make_results|calibrate|lab_sheet)", results)
     for name in sorted(n for n in names if n.startswith("labs/") and n.endswith(".py")):
         text = z.read(f"spinup_lite_lab/{name}").decode()
         assert text.startswith('"""'), name  # the lab's docstring first: no note to the staff
