@@ -28,11 +28,28 @@ def find_run(data_dir: str, exp_name: str, seed: int | None) -> str:
             f"error: no trained model for experiment {exp_name!r}"
             + (f" with seed {seed}" if seed is not None else "")
             + f" in {data_dir}/.\n"
-            + list_experiments(data_dir)
+            + (tables_only(exp_dir) or list_experiments(data_dir))
         )
     if len(runs) > 1:
         print(f"{exp_name} has {len(runs)} runs; testing {runs[0]} (choose with --seed).")
     return os.path.join(exp_dir, runs[0])
+
+
+def tables_only(exp_dir: str) -> str:
+    """What to say of runs that kept their table but not their weights ("" if none): a
+    committed run (results/) ships progress.txt and config.json, not model.pt."""
+    if not os.path.isdir(exp_dir):
+        return ""
+    kept = sorted(
+        d for d in os.listdir(exp_dir) if os.path.isfile(os.path.join(exp_dir, d, "progress.txt"))
+    )
+    if not kept:
+        return ""
+    return (
+        f"{', '.join(kept)} kept its progress.txt and config.json but not its weights "
+        "(model.pt): plot its curve with python -m spinup_lite.plot, or train it again with "
+        "the settings in its config.json to watch it."
+    )
 
 
 def list_experiments(data_dir: str) -> str:

@@ -256,6 +256,18 @@ def test_test_py_lists_existing_runs_for_a_missing_experiment(workdir):
     assert "there  (seeds 0)" in result.stderr
 
 
+def test_a_committed_run_without_its_weights_says_so(workdir):
+    # results/ keeps each run's table and config, not its model.pt: say that, not "train first".
+    committed = ROOT / "results" / "carracing" / "runs" / "gaussian" / "gaussian_s0"
+    run = workdir / "data" / "gaussian" / "gaussian_s0"
+    run.mkdir(parents=True)
+    for name in ("progress.txt", "config.json"):  # what the repository holds of it
+        (run / name).write_bytes((committed / name).read_bytes())
+    result = run_script(ROOT / "test.py", "--exp_name", "gaussian", cwd=workdir, check=1)
+    assert "gaussian_s0 kept its progress.txt and config.json but not its weights" in result.stderr
+    assert "run train.py first" not in result.stderr and "Traceback" not in result.stderr
+
+
 def test_all_unfinished_functions_are_named_at_once_and_nothing_trains(workdir):
     result = run_script(
         TRAIN, "--env", "CartPole-v1", "--algo", "vpg", "--exp_name", "u", cwd=workdir,
