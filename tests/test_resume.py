@@ -69,3 +69,20 @@ def test_resume_says_plainly_what_it_cannot_do(workdir, flags, says):
                "--impl", "solutions", cwd=workdir, check=0)  # fmt: skip
     result = run_script(TRAIN, *flags, "--resume", cwd=workdir, check=1)
     assert says in result.stderr and "Traceback" not in result.stderr
+
+
+def test_a_state_that_cannot_be_saved_leaves_the_run_going_unresumable(tmp_path, capsys):
+    # A lab state holding a lambda does not pickle: the run trains on, and says so.
+    import copy
+
+    from spinup_lite.algos import get_lab, train
+    from spinup_lite.impl import load_impl
+
+    lab = copy.copy(get_lab("ppo_kl"))
+    first = lab.initial_state
+    object.__setattr__(lab, "initial_state", lambda s: {**first(s), "f": lambda x: x})
+    rows = train(lab, load_impl("ppo_kl", "solutions"), "CartPole-v1", epochs=2,
+                 steps_per_epoch=400, quiet=True, output_dir=str(tmp_path))  # fmt: skip
+    assert len(rows) == 2 and (tmp_path / "model.pt").is_file()
+    assert not list(tmp_path.glob("resume*"))
+    assert capsys.readouterr().out.count("this run cannot be resumed") == 1

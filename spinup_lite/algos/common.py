@@ -60,6 +60,7 @@ class Run:
     best_ret: float = -np.inf  # the highest AverageEpRet so far: model_best.pt's
     start_time: float = field(default_factory=time.time)
     history: list = field(default_factory=list)
+    resumable: bool = True  # False once its state failed to save (spinup_lite.algos.resume)
 
 
 class _DeferredCtrlC:

@@ -17,6 +17,7 @@ and says so.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import pickle
 import random
@@ -49,7 +50,7 @@ def _pickled_env(env) -> bytes | None:
 
 def save(run, ctx, epoch: int) -> None:
     """Save what the run needs to go on at ``epoch + 1`` (see the module's docstring)."""
-    if run.output_dir is None:
+    if run.output_dir is None or not run.resumable:
         return
     env = _pickled_env(run.env)
     state = {
@@ -71,7 +72,16 @@ def save(run, ctx, epoch: int) -> None:
         "elapsed": time.time() - run.start_time,
     }
     path = state_path(run.output_dir)
-    torch.save(state, path + ".part")
+    try:
+        torch.save(state, path + ".part")
+    except Exception as exc:  # noqa: BLE001 - e.g. a lambda the lab keeps in ctx.state
+        # Resuming is a convenience: a state that cannot be saved must not stop the run.
+        with contextlib.suppress(FileNotFoundError):
+            os.remove(path + ".part")
+        run.resumable = False
+        if run.logger.is_root:
+            print(f"Note: this run cannot be resumed: its state does not save ({exc}).")
+        return
     os.replace(path + ".part", path)  # a kill while saving leaves the last epoch's
 
 
