@@ -66,15 +66,22 @@ def grade_numbers(
     outputs = run_many(
         [(lab, str(path), tasks) for lab, _, tasks, path in jobs], hung=hung, deadline=deadline
     )
+    data = grading_data()  # once, for every lab
     for (lab, checks, _, _), results in zip(jobs, outputs):
-        graded += judge_worker(lab, checks, results)
+        graded += judge_worker(lab, checks, results, data)
     return graded
 
 
-def judge_worker(lab: str, checks, results: dict) -> list[Graded]:
+def grading_data() -> tuple[dict, dict, dict]:
+    """What the judges compare with: the expected outputs, the known mistakes', the forms."""
+    return tuple(json.loads(p.read_text()) for p in (EXPECTED, MISTAKES, FORMS))
+
+
+def judge_worker(lab: str, checks, results: dict, data=None) -> list[Graded]:
     """``checks`` of ``lab`` judged on what one worker handed back (``run_many``'s results):
-    each task's outputs rebuilt to the reference's form (``forms.conform_results``) first."""
-    expected, mistakes, forms = (json.loads(p.read_text()) for p in (EXPECTED, MISTAKES, FORMS))
+    each task's outputs rebuilt to the reference's form (``forms.conform_results``) first.
+    ``data``: :func:`grading_data`, if the caller has it already."""
+    expected, mistakes, forms = data or grading_data()
     results = conform_results(results, forms[lab])
     return judge_numbers(lab, checks, results, expected[lab], mistakes.get(lab, {}))
 
