@@ -390,8 +390,11 @@ def test_pytest_grader_runs_one_test_per_check():
     )
     assert "not written yet" in bad.stdout
     # Each failure's message once, with what its check checks, and no assertion noise.
-    failed = bad.stdout.count("FAILED grader/")
-    assert failed and bad.stdout.count("\nChecks: ") == failed
+    # The short summary repeats whole messages where pytest sees a CI variable, so
+    # the messages are counted in the failures section above it.
+    failures, summary = bad.stdout.split("short test summary info")
+    failed = summary.count("FAILED grader/")
+    assert failed and failures.count("\nChecks: ") == failed
     assert "Checks: loss_v value" in bad.stdout and "AssertionError" not in bad.stdout
 
 
