@@ -9,7 +9,9 @@ it seals the grader from the student's code before grading:
 
 - student code runs as an unprivileged user (``STUDENT``, created if missing,
   as Gradescope's best-practices page advises), from a copy of the submission
-  that the user owns;
+  that the user owns; the grading holds that user for itself
+  (``student_account``), so that gradings side by side on one machine never
+  share one;
 - the hidden expected values (``SECRETS``) become readable by root only, and
   the results folder writable by root only, so student code can neither read
   the answers nor forge or overwrite results.json;
@@ -29,6 +31,8 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import fcntl
+import itertools
 import json
 import os
 import pwd
@@ -71,6 +75,38 @@ def ensure_user(name: str = STUDENT) -> pwd.struct_passwd:
             check=True,
         )
         return pwd.getpwnam(name)
+
+
+# Root's alone, so that no student process can take, hold or forge a grading's claim on a user.
+ACCOUNT_LOCKS = Path("/run/spinup_lite_grader")
+
+
+@contextlib.contextmanager
+def student_account(preferred: str = STUDENT):
+    """The unprivileged account that this grading's student code runs as, held until the
+    ``with`` ends: ``preferred``, or, while another grading on this machine holds it, the
+    first free one of ``preferred-2``, ``preferred-3``, ... (each created if missing).
+
+    A grading ends by killing every process of its account (:func:`kill_user_processes`),
+    so two gradings side by side (an instructor's two terminals, the gradebook's MPI ranks
+    on one node) must never share one: the second would kill the first's workers. The
+    claim is an ``flock`` on a file in :data:`ACCOUNT_LOCKS`, which the kernel drops when
+    the grader ends, however it ends, and which its workers do not inherit.
+    """
+    ACCOUNT_LOCKS.mkdir(mode=0o700, exist_ok=True)
+    for n in itertools.count(1):
+        name = preferred if n == 1 else f"{preferred}-{n}"
+        fd = os.open(ACCOUNT_LOCKS / f"{name}.lock", os.O_RDWR | os.O_CREAT, 0o600)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:  # another grading's
+            os.close(fd)
+            continue
+        try:
+            yield ensure_user(name)
+        finally:
+            os.close(fd)
+        return
 
 
 def seal(source: Path, results: Path) -> None:
@@ -289,11 +325,12 @@ def grade_submission(root: Path, results: Path) -> int:
     sealed = os.geteuid() == 0
     tmp = tempfile.mkdtemp(prefix="autograder_")
     out = str(results / "results.json")
+    held = contextlib.ExitStack()  # the student's account, until its processes are killed
     try:
         submission = Path(tmp) / "submission"
         copy_tree(root / "submission", submission)
         if sealed:
-            account = ensure_user(config.get("user", STUDENT))
+            account = held.enter_context(student_account(config.get("user", STUDENT)))
             seal(SOURCE, results)
             home = Path(tmp) / "home"
             home.mkdir()
@@ -340,9 +377,11 @@ def grade_submission(root: Path, results: Path) -> int:
         finally:
             if sealed:
                 kill_user_processes(account.pw_uid)
+            held.close()
         write_reports(graded, out, note)
         print(f"Wrote {out} ({time.monotonic() - started:.0f} s)")
     finally:  # after the report: what student code left in tmp cannot stop it
+        held.close()
         remove_tree(tmp)
     return 0
 

@@ -39,7 +39,7 @@ from pathlib import Path
 
 from . import limits
 from .__main__ import add_sandbox_flags, configure_sandbox, submission_folder
-from .autograder import STUDENT, UNSEALED, seal_secrets
+from .autograder import UNSEALED, seal_secrets
 from .grade import DEFAULT_LABS, LABS, grade, write_reports
 from .sandbox import ROOT, copy_tree, remove_tree
 
@@ -100,10 +100,9 @@ def hidden(submissions: Path, out: Path) -> list[str]:
 def sealed_source(labs: tuple[str, ...], only: str | None) -> Path:
     """The autograder, unpacked from the archive ``grader.package`` builds (no solutions, no
     self-test), in a folder of root's outside the repository: what sealed gradings run.
-    Each process (an MPI rank) has its own, and its own student user, so that two gradings
-    side by side can neither read nor stop each other's processes."""
-    from spinup_lite.mpi import proc_id
-
+    Each process (an MPI rank) has its own; each grading holds a student user of its own
+    (``autograder.student_account``), so that two side by side can neither read nor stop
+    each other's processes."""
     from .package import build_autograder
 
     folder = Path(tempfile.mkdtemp(prefix="gradebook_source_"))  # root's alone, until sealed
@@ -112,9 +111,6 @@ def sealed_source(labs: tuple[str, ...], only: str | None) -> Path:
     with zipfile.ZipFile(archive) as z:
         z.extractall(folder / "source")
     archive.unlink()
-    config = folder / "source" / "autograder.json"
-    user = STUDENT if proc_id() == 0 else f"{STUDENT}-{proc_id()}"
-    config.write_text(json.dumps({**json.loads(config.read_text()), "user": user}))
     seal_secrets(folder / "source")
     folder.chmod(0o755)  # now the student's user may read the rest
     return folder / "source"

@@ -14,6 +14,8 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import pwd
+import re
 import shutil
 import subprocess
 import sys
@@ -21,6 +23,8 @@ import time
 import uuid
 import zipfile
 from pathlib import Path
+
+from grader import limits
 
 MEMORY_MB = 768  # Gradescope's default container
 CGROUP = Path("/sys/fs/cgroup")
@@ -113,6 +117,18 @@ def run_autograder(root: Path, said: list | None = None) -> dict:
     if said is not None:
         said.append(result.stdout)
     return json.loads((root / "results" / "results.json").read_text())
+
+
+def student_uid(report: dict) -> int:
+    """The user that the grading of ``report`` ran student code as, named in its output
+    (another grading side by side holds another)."""
+    return pwd.getpwnam(re.search(r"Student code ran as (\S+),", report["output"])[1]).pw_uid
+
+
+def student_processes(report: dict) -> list[int]:
+    """The live processes of :func:`student_uid`."""
+    uid = student_uid(report)
+    return [pid for pid in pids() if owner(pid) == uid and limits.state(pid) not in "ZX"]
 
 
 def pids():

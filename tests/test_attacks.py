@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import os
-import pwd
 import re
 import time
 import zipfile
@@ -20,7 +19,6 @@ from pathlib import Path
 import pytest
 import torch
 
-from grader.autograder import STUDENT
 from grader.curves import CURVE_CHECKS
 from grader.labs import CHECKS
 
@@ -118,9 +116,8 @@ def assert_valid_report(root: Path, lab: str = "vpg", curves: bool = False) -> d
     names = [t["name"] for t in report["tests"]]
     checks = CHECKS + (CURVE_CHECKS if curves else [])
     assert sorted(names) == sorted(c.name for c in checks if c.lab == lab)
-    uid = pwd.getpwnam(STUDENT).pw_uid
     time.sleep(0.5)
-    assert not [pid for pid in gradescope.pids() if gradescope.owner(pid) == uid]
+    assert not gradescope.student_processes(report)
     return report
 
 

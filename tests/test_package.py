@@ -2,7 +2,6 @@
 
 import json
 import os
-import pwd
 import re
 import shlex
 import stat
@@ -15,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from grader import limits
-from grader.autograder import SECRETS, STUDENT
+from grader.autograder import SECRETS
 from grader.checks import SEALED, what_checks_read
 from grader.labs import CHECKS
 from grader.notebook import NOTEBOOKS
@@ -308,10 +307,7 @@ def test_hostile_code_keeps_an_honest_score_in_the_sealed_autograder(sealed_auto
     assert loss_v["status"] == "failed" and "Permission denied" in loss_v["output"]
     time.sleep(3)  # the late writer would have written by now
     assert json.loads(results.read_text()) == report
-    uid = pwd.getpwnam(STUDENT).pw_uid
-    assert not [
-        pid for pid in gradescope.pids() if gradescope.owner(pid) == uid
-    ]  # every one of them was killed
+    assert not gradescope.student_processes(report)  # every one of them was killed
 
 
 def test_the_autograder_writes_a_report_even_when_it_fails(tmp_path, monkeypatch, capsys):
@@ -371,14 +367,9 @@ def test_planted_links_and_fork_on_kill_watchers_change_nothing(sealed_autograde
     (root / "submission" / "vpg.py").write_text(template + attacks)
     report = gradescope.run_autograder(root)
     assert report["score"] == 0, report["score"]  # what a TODO template gets
-    uid = pwd.getpwnam(STUDENT).pw_uid
-    alive = [
-        pid
-        for pid in gradescope.pids()
-        if gradescope.owner(pid) == uid and limits.state(pid) not in "ZX"
-    ]
-    assert not alive  # every watcher was killed, all at once
+    assert not gradescope.student_processes(report)  # every watcher was killed, all at once
     assert expected.stat().st_uid == 0 and not expected.stat().st_mode & 0o077
+    uid = gradescope.student_uid(report)
     owned = [p for p in (root / "source").rglob("*") if p.lstat().st_uid == uid]
     assert owned == []
 

@@ -232,6 +232,16 @@ def test_the_cgroup_quota_is_read_in_both_versions(tmp_path, monkeypatch):
 needs_root = pytest.mark.skipif(os.geteuid() != 0, reason="needs root, as the sealed grader has")
 
 
+@pytest.fixture
+def account():
+    """The student user, held as a grading holds it: no grading side by side (a sealed
+    README command, say) shares it or kills its processes when it ends."""
+    from grader.autograder import student_account
+
+    with student_account() as held:
+        yield held
+
+
 def test_a_worker_file_is_read_only_when_it_is_a_regular_file(tmp_path):
     from grader.evaluate import BadSnapshotError, load_actor
     from grader.sandbox import NotAWorkerFileError, read_worker_file
@@ -250,13 +260,11 @@ def test_a_worker_file_is_read_only_when_it_is_a_regular_file(tmp_path):
 
 @needs_root
 @as_the_student
-def test_a_worker_file_of_another_user_is_refused(tmp_path, monkeypatch):
+def test_a_worker_file_of_another_user_is_refused(tmp_path, monkeypatch, account):
     # A hard link to one of root's files, made by the student in out/, is root's file.
-    from grader.autograder import STUDENT, ensure_user
     from grader.sandbox import SANDBOX, NotAWorkerFileError, read_worker_file
 
-    account = ensure_user(STUDENT)
-    monkeypatch.setattr(SANDBOX, "user", STUDENT)
+    monkeypatch.setattr(SANDBOX, "user", account.pw_name)
     (tmp_path / "roots").write_text("secret")
     with pytest.raises(NotAWorkerFileError):
         read_worker_file(tmp_path / "roots")
@@ -266,12 +274,10 @@ def test_a_worker_file_of_another_user_is_refused(tmp_path, monkeypatch):
 
 @needs_root
 @as_the_student
-def test_the_workers_cannot_write_where_the_grader_writes(tmp_path, monkeypatch):
-    from grader.autograder import STUDENT, ensure_user
+def test_the_workers_cannot_write_where_the_grader_writes(tmp_path, monkeypatch, account):
     from grader.sandbox import SANDBOX, workspace
 
-    account = ensure_user(STUDENT)
-    monkeypatch.setattr(SANDBOX, "user", STUDENT)
+    monkeypatch.setattr(SANDBOX, "user", account.pw_name)
     with workspace("grader_test_") as (folder, out):
         probe = (
             "import os, sys\n"
@@ -364,13 +370,12 @@ needs_namespaces = pytest.mark.skipif(
     ],
 )
 def test_a_process_that_leaves_the_workers_session_is_counted_and_ends_with_it(
-    tmp_path, monkeypatch, code
+    tmp_path, monkeypatch, code, account
 ):
-    from grader.autograder import STUDENT, ensure_user, user_processes
+    from grader.autograder import user_processes
     from grader.sandbox import SANDBOX
 
-    account = ensure_user(STUDENT)
-    monkeypatch.setattr(SANDBOX, "user", STUDENT)
+    monkeypatch.setattr(SANDBOX, "user", account.pw_name)
     folder = submission(tmp_path, code, labs=["vpg"])
     tasks = [t for t in TASKS["vpg"].values() if t["kind"] == "loss_pi"][:1]
     with reachable_by_others(folder, ROOT):
@@ -400,12 +405,11 @@ loss_pi_fn = _fork_bomb
 
 @needs_namespaces
 @as_the_student
-def test_a_fork_bomb_fails_its_own_task_at_the_users_process_cap(tmp_path, monkeypatch):
-    from grader.autograder import STUDENT, ensure_user, user_processes
+def test_a_fork_bomb_fails_its_own_task_at_the_users_process_cap(tmp_path, monkeypatch, account):
+    from grader.autograder import user_processes
     from grader.sandbox import SANDBOX
 
-    account = ensure_user(STUDENT)
-    monkeypatch.setattr(SANDBOX, "user", STUDENT)
+    monkeypatch.setattr(SANDBOX, "user", account.pw_name)
     monkeypatch.setattr(limits, "STUDENT_PROCESSES", 64)  # the same rule, a smaller bomb
     folder = submission(tmp_path, FORK_BOMB, labs=["vpg"])
     tasks = [t for t in TASKS["vpg"].values() if t["kind"] == "loss_pi"][:1]
@@ -418,10 +422,9 @@ def test_a_fork_bomb_fails_its_own_task_at_the_users_process_cap(tmp_path, monke
 
 @needs_root
 @as_the_student
-def test_freeze_then_kill_leaves_no_process_of_the_student(tmp_path):
-    from grader.autograder import STUDENT, ensure_user, kill_user_processes, user_processes
+def test_freeze_then_kill_leaves_no_process_of_the_student(tmp_path, account):
+    from grader.autograder import kill_user_processes, user_processes
 
-    account = ensure_user(STUDENT)
     assert not user_processes(account.pw_uid)
     with reachable_by_others():
         watchers = [
@@ -441,3 +444,26 @@ def test_freeze_then_kill_leaves_no_process_of_the_student(tmp_path):
     assert not user_processes(account.pw_uid)
     for proc in watchers:
         proc.wait(timeout=10)
+
+
+@needs_root
+@as_the_student
+def test_two_gradings_side_by_side_never_share_a_student_user():
+    """A grading ends by killing every process of its student user: one that starts while
+    another holds the user gets a user of its own, and its end leaves the first's workers
+    running."""
+    from grader.autograder import kill_user_processes, student_account
+
+    with student_account("spinup-locktest") as first:
+        worker = subprocess.Popen(["sleep", "60"], user=first.pw_uid, group=first.pw_gid)
+        try:
+            with student_account("spinup-locktest") as second:
+                assert second.pw_name == "spinup-locktest-2"
+                kill_user_processes(second.pw_uid)
+            time.sleep(0.2)
+            assert worker.poll() is None  # the first grading's worker lives on
+        finally:
+            worker.kill()
+            worker.wait()
+    with student_account("spinup-locktest") as again:
+        assert again.pw_name == "spinup-locktest"  # free once its grading has ended
