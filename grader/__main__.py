@@ -30,7 +30,7 @@ from spinup_lite.algos import get_lab
 from . import curves
 from .autograder import UNSEALED
 from .curves import describe
-from .grade import DEFAULT_LABS, HANDOUT, LABS, grade, table, write_reports
+from .grade import DEFAULT_LABS, HANDOUT, LABS, grade, pictures_folder, table, write_reports
 from .limits import MIN_WORKER_MB
 from .notebook import NOTEBOOKS
 from .sandbox import SANDBOX
@@ -192,7 +192,15 @@ def main(argv=None) -> int:
     if note:
         print(note, file=sys.stderr)
     print(f"Wrote {args.out}")
+    said_where_pictures_are(Path(args.out))
     return 0
+
+
+def said_where_pictures_are(out: Path) -> None:
+    folder = pictures_folder(str(out))
+    if folder.is_dir():
+        names = sorted(p.name for p in folder.glob("*.png"))
+        print(f"Your learning curves against the reference's: {folder}/ ({', '.join(names)})")
 
 
 def grade_sealed_here(path: Path, labs: list[str], only: str | None, out: Path) -> int:
@@ -238,6 +246,12 @@ def grade_sealed_here(path: Path, labs: list[str], only: str | None, out: Path) 
         report = json.loads((staging / "results.json").read_text())
         shutil.copyfile(staging / "results.json", out)
         shutil.copyfile(staging / "results_summary.json", out.with_name(f"{out.stem}_summary.json"))
+        if pictures_folder(str(staging / "results.json")).is_dir():
+            shutil.copytree(
+                pictures_folder(str(staging / "results.json")),
+                pictures_folder(str(out)),
+                dirs_exist_ok=True,
+            )
     width = max(len(t["name"]) for t in report["tests"])
     for t in report["tests"]:
         said = t["output"].splitlines()[0] if t["output"] else ""
@@ -246,6 +260,7 @@ def grade_sealed_here(path: Path, labs: list[str], only: str | None, out: Path) 
     print(f"total: {report['score']:g} / {most:g}")
     print(report.get("output", ""), file=sys.stderr)
     print(f"Wrote {out}")
+    said_where_pictures_are(out)
     return 0
 
 

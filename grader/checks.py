@@ -63,6 +63,8 @@ class Result:
     message: str
     # The checks whose failure failed this one (its ``requires``): it passed on its own.
     blocked_by: tuple[str, ...] = ()
+    # A curve check's PNG (grader/curve_picture.py), shown beside its message.
+    picture: bytes | None = field(default=None, repr=False)
 
 
 @dataclass

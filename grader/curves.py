@@ -29,8 +29,8 @@ import numpy as np
 
 from spinup_lite.algos import LABS, get_lab
 
-from . import evaluate, limits
-from .checks import Check
+from . import curve_picture, evaluate, limits
+from .checks import Check, Result
 from .forms import clean_text
 from .sandbox import (
     MAX_OUTPUT_BYTES,
@@ -556,9 +556,10 @@ def judge(lab: str, env_id: str, runs: list[dict], band: dict):
 
 def grade_curves(
     folder: Path, labs, envs=None, progress=None, proven_hangs=(), deadline=None
-) -> dict[str, tuple[bool, str]]:
-    """``{check name: (passed, message)}`` for the curve checks of ``labs`` on ``envs`` (None:
-    each lab's own, ``lab_envs``; else those of them that grade the lab).
+) -> dict[str, Result]:
+    """``{check name: Result}`` (with its picture, :func:`picture`) for the curve checks of
+    ``labs`` on ``envs`` (None: each lab's own, ``lab_envs``; else those of them that grade
+    the lab).
 
     ``progress(job, result)``, if given, is called as each training run ends;
     ``proven_hangs`` are the labs whose numbers checks found a function that hung (a
@@ -571,23 +572,38 @@ def grade_curves(
         path = Path(folder) / f"{lab}.py"
         for env_id in lab_envs(lab, envs):
             if not path.is_file():
-                verdicts[check_name(lab, env_id)] = (
-                    False,
-                    f"no {lab}.py in the submission: the {lab} lab scores 0",
+                verdicts[check_name(lab, env_id)] = Result(
+                    False, f"no {lab}.py in the submission: the {lab} lab scores 0"
                 )
             else:
                 # One process trains a check's seeds one after another.
                 batch = check_name(lab, env_id)
                 jobs += [dict(make_job(lab, path, env_id, seed), batch=batch) for seed in SEEDS]
     jobs = order_for_grading(jobs)
-    by_check: dict[str, list[dict]] = {}
+    by_check: dict[str, list[tuple[dict, dict]]] = {}
     ran = train_all(jobs, progress=progress, proven_hangs=proven_hangs, deadline=deadline)
     for job, result in zip(jobs, ran):
-        by_check.setdefault(check_name(job["lab"], job["env_id"]), []).append(result)
-    for name, runs in by_check.items():
+        by_check.setdefault(check_name(job["lab"], job["env_id"]), []).append((job, result))
+    for name, pairs in by_check.items():
         lab, _, env_id = name.split("/")
-        verdicts[name] = judge(lab, env_id, runs, bands["labs"][lab][env_id])
+        band = bands["labs"][lab][env_id]
+        runs = [result for _, result in pairs]
+        verdicts[name] = Result(*judge(lab, env_id, runs, band), picture=picture(name, pairs, band))
     return verdicts
+
+
+def picture(name: str, pairs: list[tuple[dict, dict]], band: dict) -> bytes | None:
+    """The check's PNG (grader/curve_picture.py), from the runs that the grader played;
+    None where none was (every run failed before its snapshots were played)."""
+    played = {
+        job["seed"]: [float(np.mean(s)) for s in result["evaluated"]]
+        for job, result in pairs
+        if "evaluated" in result and all(map(math.isfinite, np.ravel(result["evaluated"])))
+    }
+    if not played:
+        return None
+    lab, _, env_id = name.split("/")
+    return curve_picture.draw(name, evaluation(lab, env_id)["epochs"], played, band)
 
 
 def describe(job: dict, result: dict) -> str:

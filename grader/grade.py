@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 import os
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from spinup_lite.algos import LABS as REGISTERED
 
+from . import curve_picture
 from .checks import SEALED, Check, Result, passes
 from .curves import CURVE_CHECKS, SEEDS, check_name, grade_curves, lab_envs
 from .forms import MalformedError, clean_text, conform_results
@@ -230,9 +231,7 @@ def grade(
             verdicts = grade_curves(
                 folder, [lab], envs, progress, proven_hangs=set(hung), deadline=deadline
             )
-            part_done(
-                Graded(c, Result(*verdicts[c.name])) for c in CURVE_CHECKS if c.name in verdicts
-            )
+            part_done(Graded(c, verdicts[c.name]) for c in CURVE_CHECKS if c.name in verdicts)
     if only in (None, "numbers"):
         for notebook in [NOTEBOOKS[lab] for lab in labs if lab in NOTEBOOKS]:
             if HANDOUT.is_file():
@@ -259,19 +258,20 @@ def with_requirements(graded: list[Graded], prerequisites=()) -> list[Graded]:
         if g.result.passed and failed:
             g = Graded(
                 g.check,
-                Result(
-                    False,
-                    f"{g.result.message}. It counts only once {' and '.join(failed)} passes, "
-                    "and that check failed: fix it first",
+                replace(
+                    g.result,
+                    passed=False,
+                    message=f"{g.result.message}. It counts only once {' and '.join(failed)} "
+                    "passes, and that check failed: fix it first",
                     blocked_by=tuple(failed),
                 ),
             )
         elif g.result.passed and unseen:
             g = Graded(
                 g.check,
-                Result(
-                    True,
-                    f"{g.result.message} (the autograder counts it only once "
+                replace(
+                    g.result,
+                    message=f"{g.result.message} (the autograder counts it only once "
                     f"{' and '.join(unseen)} passes too)",
                 ),
             )
@@ -305,20 +305,27 @@ MAX_CHECK_OUTPUT = 4000  # characters of one check's output: results.json stays 
 
 def gradescope_json(graded: list[Graded], note: str | None = None) -> dict:
     """Gradescope's results.json: a total and one entry per check (and ``note``, if given,
-    as the output above them). Every text is valid UTF-8, and bounded."""
-    tests = [
-        {
+    as the output above them). Every text is valid UTF-8, and bounded; a curve check's
+    picture is embedded in its output (as html) while the pictures fit
+    ``curve_picture.PICTURES_BUDGET``."""
+    tests, budget = [], curve_picture.PICTURES_BUDGET
+    for g in graded:
+        text = clean_text(
+            public_message(g) + f"\nChecks: {g.check.description()}.", MAX_CHECK_OUTPUT
+        )
+        test = {
             "name": g.check.name,
             "score": g.score,
             "max_score": g.check.points,
             "status": "passed" if g.result.passed else "failed",
-            "output": clean_text(
-                public_message(g) + f"\nChecks: {g.check.description()}.", MAX_CHECK_OUTPUT
-            ),
+            "output": text,
             "visibility": "visible",  # hidden checks show their name and score, never the details
         }
-        for g in graded
-    ]
+        picture = g.result.picture
+        if picture and curve_picture.embedded_size(picture) <= budget:
+            budget -= curve_picture.embedded_size(picture)
+            test.update(output=curve_picture.html(text, picture), output_format="html")
+        tests.append(test)
     out = {"score": sum(g.score for g in graded), "tests": tests}
     if note:
         out["output"] = clean_text(note, MAX_CHECK_OUTPUT)
@@ -396,10 +403,22 @@ def left_out(lab: str, graded_names: set) -> str:
     return "; ".join(parts)
 
 
+def pictures_folder(out: str) -> Path:
+    """Where :func:`write_reports` puts the curve checks' PNGs: ``<out's stem>_curves/``."""
+    return Path(out).with_name(Path(out).stem + "_curves")
+
+
 def write_reports(graded: list[Graded], out: str, note: str | None = None) -> None:
     """results.json (Gradescope's) and its summary at ``out``, each replaced whole: a reader,
-    or a grading killed while writing, sees the old report or the new one."""
+    or a grading killed while writing, sees the old report or the new one; each curve
+    check's picture in :func:`pictures_folder`, as ``<lab>_<env>.png``."""
     os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    for g in graded:
+        if g.result.picture:
+            folder = pictures_folder(out)
+            folder.mkdir(exist_ok=True)
+            lab, _, env_id = g.check.name.split("/")
+            (folder / f"{lab}_{env_id}.png").write_bytes(g.result.picture)
     summary_path = Path(out).with_name(Path(out).stem + "_summary.json")
     for path, report in (
         (Path(out), gradescope_json(graded, note)),

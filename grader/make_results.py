@@ -64,10 +64,13 @@ def run_dir(env_id: str, lab: str, seed: int) -> Path:
 def band_of(lab: str, env_id: str) -> dict:
     """The band, read back from the reference runs' evaluations (and their tables' times)."""
     tables = [read_progress(run_dir(env_id, lab, seed) / "progress.txt") for seed in BAND_SEEDS]
-    stats = [
-        json.loads((run_dir(env_id, lab, seed) / "evaluation.json").read_text())["score"]
+    evaluations = [
+        json.loads((run_dir(env_id, lab, seed) / "evaluation.json").read_text())
         for seed in BAND_SEEDS
     ]
+    stats = [e["score"] for e in evaluations]
+    # Each seed's mean return at each snapshot: the band a student's curve is drawn against.
+    curves = np.array([[np.mean(s) for s in e["evaluated"]] for e in evaluations])
     return {
         "settings": settings(lab, env_id),
         "evaluation": evaluation(lab, env_id),
@@ -77,6 +80,10 @@ def band_of(lab: str, env_id: str) -> dict:
         "sd": float(np.std(stats, ddof=1)),
         "sd_below": sd_below(stats),
         "threshold": threshold(stats),
+        "curve": {
+            "mean": [round(float(x), 2) for x in curves.mean(axis=0)],
+            "sd": [round(float(x), 2) for x in curves.std(axis=0, ddof=1)],
+        },
         "median_seconds": statistics.median(float(t["Time"][-1]) for t in tables),
     }
 

@@ -150,7 +150,9 @@ exec "$PYTHON" -m grader.autograder --root "$ROOT"
 
 # Outside a git checkout (a copy, an unpacked archive): what .gitignore leaves out.
 IGNORED_DIRS = {".git", ".venv", "__pycache__", ".pytest_cache", ".ruff_cache"}
-IGNORED_AT_TOP = {"data", "dist", "build", "graded", "results.json", "results_summary.json"}
+IGNORED_AT_TOP = {
+    "data", "dist", "build", "graded", "results.json", "results_summary.json", "results_curves"
+}  # fmt: skip
 
 
 def tracked_files() -> list[str]:

@@ -19,6 +19,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from grader.checks import Result
 from grader.curves import CURVE_CHECKS
 from grader.labs import CHECKS
 
@@ -163,7 +164,7 @@ def test_a_curve_counts_only_where_the_update_passes(tmp_path, monkeypatch, code
     (tmp_path / "vpg.py").write_text(source)
 
     def every_curve_passes(folder, labs, envs=None, progress=None, **kwargs):
-        return {c.name: (True, "learning score 500.0") for c in grading.CURVE_CHECKS
+        return {c.name: Result(True, "learning score 500.0") for c in grading.CURVE_CHECKS
                 if c.lab in labs}  # fmt: skip
 
     monkeypatch.setattr(grading, "grade_curves", every_curve_passes)
@@ -370,7 +371,7 @@ def test_only_curves_still_counts_a_curve_only_where_the_update_passes(tmp_path,
     (tmp_path / "vpg.py").write_text((ROOT / "labs" / "vpg.py").read_text() + CONTROLLER)
 
     def every_curve_passes(folder, labs, envs=None, progress=None, **kwargs):
-        return {c.name: (True, "learning score 500.0") for c in grading.CURVE_CHECKS
+        return {c.name: Result(True, "learning score 500.0") for c in grading.CURVE_CHECKS
                 if c.lab in labs}  # fmt: skip
 
     monkeypatch.setattr(grading, "grade_curves", every_curve_passes)

@@ -94,6 +94,7 @@ def test_the_unfilled_labs_fail_every_curve_check_quickly():
     graded = grade(ROOT / "labs", labs=LABS, only="curves")
     assert len(graded) == len(CURVE_CHECKS)
     assert all(not g.result.passed and "not written yet" in g.result.message for g in graded)
+    assert not any(g.result.picture for g in graded)  # no policy was played: nothing to draw
 
 
 def hanging_ppo(tmp_path):
@@ -337,3 +338,42 @@ def test_the_grader_prints_each_checks_settings_and_grades_nothing(capsys, tmp_p
     assert "lam=0.95" in pendulum and "gamma=0.9," in pendulum and "steps_per_epoch=2048" in text
     assert "InvertedPendulum-v5: 10 points" in text and "pi_lr=0.02" in text
     assert not out.exists()
+
+
+def test_each_curve_check_shows_its_picture_beside_the_report_and_in_results_json(tmp_path, capsys):
+    """The student's evaluated curves against the band: a small PNG beside the local
+    report (and the grader says where), and the same picture in the check's html output in
+    results.json, its text escaped."""
+    import base64
+    import struct
+
+    from grader.__main__ import said_where_pictures_are
+    from grader.grade import pictures_folder, write_reports
+
+    (graded,) = grade(ROOT / "solutions", labs=["vpg"], only="curves", envs=["CartPole-v1"])
+    png = graded.result.picture
+    assert graded.result.passed and png[:8] == b"\x89PNG\r\n\x1a\n" and len(png) < 60_000
+    width, height = struct.unpack(">II", png[16:24])
+    assert width <= 640 and height <= 320
+    out = tmp_path / "results.json"
+    write_reports([graded], str(out))
+    assert (pictures_folder(str(out)) / "vpg_CartPole-v1.png").read_bytes() == png
+    said_where_pictures_are(out)
+    assert f"{pictures_folder(str(out))}/ (vpg_CartPole-v1.png)" in capsys.readouterr().out
+    (test,) = json.loads(out.read_text())["tests"]
+    assert test["output_format"] == "html"
+    assert base64.b64encode(png).decode() in test["output"]
+    assert test["output"].startswith("<pre") and "± " in test["output"]
+
+
+def test_the_pictures_of_a_big_assignment_keep_results_json_under_a_megabyte():
+    from grader.checks import Result
+    from grader.grade import Graded, gradescope_json
+
+    picture = b"\x89PNG" + bytes(range(256)) * 160  # 40 kB, as large as a picture gets
+    graded = [Graded(c, Result(False, "<b>&", picture=picture)) for c in CURVE_CHECKS * 2]
+    report = json.dumps(gradescope_json(graded))
+    assert len(report.encode()) < 1_000_000
+    shown = [t for t in json.loads(report)["tests"] if t.get("output_format") == "html"]
+    assert 10 <= len(shown) < len(graded)  # the first ones, until the budget is spent
+    assert all("&lt;b&gt;&amp;" in t["output"] for t in shown)
