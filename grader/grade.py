@@ -9,6 +9,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from spinup_lite.algos import LABS as REGISTERED
+from spinup_lite.algos import get_lab
 
 from . import curve_picture
 from .checks import SEALED, Check, Result, passes
@@ -100,12 +101,81 @@ def judge_numbers(lab: str, checks, results: dict, expected: dict, mistakes: dic
             result = Result(False, f"your outputs hold no {exc}")
         except Exception as exc:  # noqa: BLE001 - a malformed output must not stop grading
             result = Result(False, f"could not read your outputs ({type(exc).__name__})")
-        if not result.passed and check.visibility == "visible":
-            result.message += name_the_mistake(check, results, mistakes)
-        elif result.passed and sealed_twins(check):
+        named = not result.passed and check.visibility == "visible"
+        if result.passed and sealed_twins(check):
             result = judge_on_sealed_twins(check, results, expected) or result
-        graded.append(Graded(check, result))
-    return graded
+        graded.append((Graded(check, result), named))
+    # Where the difference starts, then (last: it ends the message) the known mistake.
+    pointed = where_it_differs(lab, [g for g, _ in graded], results)
+    return [
+        Graded(
+            g.check,
+            replace(
+                g.result, message=g.result.message + name_the_mistake(g.check, results, mistakes)
+            ),
+        )
+        if named
+        else g
+        for g, (_, named) in zip(pointed, graded)
+    ]
+
+
+# The student function each kind of task calls (a task of kind "function" or "returns"
+# names its own).
+KIND_FUNCTION = {
+    "loss_pi": "loss_pi_fn",
+    "loss_v": "loss_v_fn",
+    "update": "update_rule",
+    "kl": "kl_fn",
+    "fvp": "fisher_vector_product",
+    "cg": "conjugate_gradient",
+}
+
+
+def function_of(check: Check) -> str | None:
+    """The one student function whose outputs ``check`` judges; None if it judges several."""
+    tasks = TASKS[check.lab]
+    found = {tasks[t].get("function") or KIND_FUNCTION[tasks[t]["kind"]] for t in check.tasks}
+    return found.pop() if len(found) == 1 else None
+
+
+def where_it_differs(lab: str, graded: list[Graded], results: dict) -> list[Graded]:
+    """``graded``, each visible check of ``update_rule`` that failed on what it returned
+    (not on an error) told where the difference starts: the first of the lab's functions
+    that update_rule builds on (in the order the lab declares them, the order of the
+    algorithm's steps) whose own checks failed, or, when every one of them was judged and
+    passed, update_rule itself."""
+    building_blocks = [f for f in get_lab(lab).functions if f != "update_rule"]
+    judged = {function_of(g.check) for g in graded}
+    failed = {function_of(g.check) for g in graded if not g.result.passed}
+    first = next((f for f in building_blocks if f in failed), None)
+    if first:
+        where = (
+            " The first of your functions that differs from the reference, in the order "
+            f"of the algorithm's steps, is {first} (its own checks fail): fix it first."
+        )
+    elif judged >= set(building_blocks):
+        where = (
+            f" Your {', '.join(building_blocks)} pass their own checks: the difference is "
+            "in update_rule itself (what it hands them, the order it calls them in, or its "
+            "own steps)."
+        )
+    else:
+        return graded
+
+    def returned(check) -> bool:
+        return all((results.get(t) or {}).get("outputs") is not None for t in check.tasks)
+
+    return [
+        Graded(g.check, replace(g.result, message=g.result.message + where))
+        if not g.result.passed
+        and g.check.visibility == "visible"
+        and function_of(g.check) == "update_rule"
+        and g.result.message != SEALED_ONLY
+        and returned(g.check)
+        else g
+        for g in graded
+    ]
 
 
 def sealed_twins(check: Check) -> list[str]:

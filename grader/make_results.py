@@ -372,6 +372,12 @@ def readme(bands: dict, student_labs=None) -> str:
         if student
         else " (`python -m grader.calibrate`; the tables are in\n  `grader/README.md`)"
     )
+    feedback = (
+        ""
+        if student
+        else " `feedback.json`: how many wrong implementations the feedback sends to\n"
+        "  the function their mistake is in (`python -m grader.feedback`)."
+    )
     train_yours = (
         "To train your lab with the reference's settings (seed 0 here):"
         if student
@@ -408,7 +414,7 @@ results/runs/<env>/<lab>/seed0).
   (`sd_below`) is the spread of the seeds below the mean, scaled to estimate the sd.
 - `lab_sheet/`: the lab sheet's CartPole-v1 transcripts, reproduced{sheet}.
 - `calibration/`: how often the reference fails these checks, and which wrong
-  implementations they catch{calibration}.
+  implementations they catch{calibration}.{feedback}
 
 {chr(10).join(rows)}
 {comparisons(bands)}

@@ -64,6 +64,7 @@ INSTRUCTOR_ONLY = tuple(
     for name in (
         "implementations",
         "calibrate",
+        "feedback",
         "make_expected",
         "make_results",
         "lab_sheet",

@@ -94,6 +94,35 @@ def test_each_mutant_loses_points_where_it_should(name, mutant_results):
         assert said in ("", own), (g.check.name, said)
 
 
+def graded_mutant(name: str, mutant_results) -> list:
+    """Every numbers check of mutant ``name``'s lab, as grade() judges them."""
+    lab = MUTANTS[name][0]
+    return judge_worker(lab, [c for c in CHECKS if c.lab == lab], mutant_results[name])
+
+
+@on_the_mutant_runs
+def test_a_failed_update_points_at_the_function_that_holds_the_mistake(mutant_results):
+    """Where an update check fails, its message names the first of the lab's functions whose
+    own checks fail, or update_rule itself: never another function than the mutant's
+    edited one; and results/calibration/feedback.json (python -m grader.feedback) is what
+    the mutants give."""
+    from grader import feedback
+
+    record = feedback.measure(mutant_results)
+    assert not any(e["pointed_wrong"] for e in record.values()), record
+    assert sum(e["pointed_right"] for e in record.values()) >= len(MUTANTS) * 3 // 4
+    # ... among them mistakes outside update_rule, which its checks send to their function.
+    sent = [
+        name
+        for name in sorted(MUTANTS)
+        if feedback.mistake_function(name) not in ("update_rule", "module")
+        and {feedback.mistake_function(name)}
+        == feedback.pointed_at(graded_mutant(name, mutant_results))
+    ]
+    assert len(sent) >= 10, sent
+    assert record == json.loads(feedback.OUT.read_text())
+
+
 @pytest.mark.parametrize("name", sorted(ALTERNATIVES))
 def test_each_correct_alternative_scores_everything(name, tmp_path):
     graded = grade(materialise(name, tmp_path), labs=[ALTERNATIVES[name][0]], only="numbers")

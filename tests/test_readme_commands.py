@@ -78,6 +78,7 @@ def as_run(command: str, copy: Path) -> str | None:
         "grader.reference_cpu",
         "grader.portability",
         "grader.make_expected",  # minutes (every mutant); tests/test_grader.py checks its output
+        "grader.feedback",  # every mutant again; tests/test_grader.py checks its record
     ):
         words.append("--help")  # measurements of minutes: README's Numbers section
     elif "--resume" in words:
