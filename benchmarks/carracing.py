@@ -122,20 +122,38 @@ def runs() -> list[Path]:
     return sorted(p.parent for p in RUNS.glob("*/*/progress.txt"))
 
 
-def report_text(summaries: list[dict]) -> str:
+def report_text(summaries: list[dict], student: bool = False) -> str:
+    """results/carracing/README.md; with ``student``, the handout's copy: the same figures,
+    with the commands that train and watch the student's own lab in the same way."""
+    if student:
+        made = [
+            "The runs in `runs/` are ppo_mb's reference at the lab's defaults, from",
+            "84 × 84 grayscale frames, 4 stacked, each action held for 4 frames",
+            "(`spinup_lite/pixels.py`), one seed (0). To train your own lab the same way:",
+            "",
+            *(
+                f"    python train.py --env {ENV} --algo ppo_mb --exp_name {s['dist']} "
+                f"--dist {s['dist']} --epochs {s['epochs']} --cpu {s['cpu']}"
+                for s in summaries
+            ),
+        ]
+    else:
+        made = [
+            "Written by `python benchmarks/carracing.py --part report` from the runs in `runs/`.",
+            "Each run is ppo_mb's reference (`--impl solutions`) at the lab's defaults, from",
+            "84 × 84 grayscale frames, 4 stacked, each action held for 4 frames",
+            "(`spinup_lite/pixels.py`), one seed (0), each run by",
+            "",
+            *(
+                f"    python benchmarks/carracing.py --part train --dists {s['dist']} "
+                f"--epochs {s['epochs']} --cpu {s['cpu']}"
+                for s in summaries
+            ),
+        ]
     lines = [
         "# PPO from pixels: CarRacing-v3",
         "",
-        "Written by `python benchmarks/carracing.py --part report` from the runs in `runs/`.",
-        "Each run is ppo_mb's reference (`--impl solutions`) at the lab's defaults, from",
-        "84 × 84 grayscale frames, 4 stacked, each action held for 4 frames",
-        "(`spinup_lite/pixels.py`), one seed (0), each run by",
-        "",
-        *(
-            f"    python benchmarks/carracing.py --part train --dists {s['dist']} "
-            f"--epochs {s['epochs']} --cpu {s['cpu']}"
-            for s in summaries
-        ),
+        *made,
         "",
         f"| head | frames | final return (last {LAST} epochs) | best epoch's return (at frames) "
         "| wall time | processes |",
@@ -178,6 +196,19 @@ def report_text(summaries: list[dict]) -> str:
         "",
         "![AverageEpRet against frames](curve.png)",
         "",
+    ]
+    if student:
+        first = summaries[0]["dist"]
+        lines += [
+            "Each `<head>.mp4` is one episode of that run's last policy. To watch one of",
+            "yours the same way, and to put its curve beside the reference's:",
+            "",
+            f"    python test.py --exp_name {first} --episodes 1 --video",
+            f"    python -m spinup_lite.plot data/{first} results/carracing/runs/{first}",
+            "",
+        ]
+        return "\n".join(lines)
+    lines += [
         "Each `<head>.mp4` is one episode of that run's last policy, sampled actions (the",
         "command writes `videos/rl-video-episode-0.mp4` in the run's folder):",
         "",

@@ -360,6 +360,7 @@ def report() -> None:
     (OUT / "summary.json").write_text(json.dumps({"runs": summary, "random": randoms}) + "\n")
     (OUT / "README.md").write_text(
         README.format(
+            made=MADE,
             table=results_table(runs),
             aggregate="\n".join(aggregate),
             randoms=", ".join(f"{e} {r:.0f}" for e, r in sorted(randoms.items())),
@@ -369,10 +370,22 @@ def report() -> None:
     print((OUT / "README.md").read_text())
 
 
+# How README.md says it was made; the handout's copy (student_copy) names no instructor's tool.
+MADE = (
+    "Written by `python benchmarks/continuous.py --report` from the runs under `runs/`\n"
+    "(each run: `solutions/<algo>.py`,"
+)
+MADE_FOR_STUDENTS = "From the runs under `runs/`\n(each run: the reference lab `<algo>`,"
+
+
+def student_copy(readme: str) -> str:
+    """The handout's copy of README.md (``readme``): the same figures, no instructor's tool."""
+    return readme.replace(MADE, MADE_FOR_STUDENTS, 1)
+
+
 README = """# Continuous control: ppo_mb, its baselines, and its peers
 
-Written by `python benchmarks/continuous.py --report` from the runs under `runs/`
-(each run: `solutions/<algo>.py`, the lab's defaults, one process, one torch thread,
+{made} the lab's defaults, one process, one torch thread,
 this machine: 2 cores, two runs at a time). Final return: mean AverageEpRet of the
 last {final} epochs; learning score: mean AverageEpRet over every epoch; both as mean
 ± sd over the seeds. The target is the issue's (CleanRL's published 1M-step figures

@@ -53,7 +53,9 @@ def first_epoch_at(returns, level: float = 475.0) -> str:
     return str(hits[0]) if hits else "never"
 
 
-def readme() -> str:
+def readme(student: bool = False) -> str:
+    """results/lab_sheet/README.md; with ``student``, the handout's copy, which names no
+    instructor's command."""
     rows = ["| lab | seed | AverageEpRet at epoch 49 | first epoch at ≥ 475 | the lab sheet |",
             "|---|---|---|---|---|"]  # fmt: skip
     for lab, sheet in SHEET.items():
@@ -63,12 +65,13 @@ def readme() -> str:
                 f"| {lab} | {seed} | {returns[-1]:.1f} | {first_epoch_at(returns)} | {sheet} |"
             )
     flags = "--preset lab_sheet"
+    made = "" if student else "\n(`python -m grader.lab_sheet`)"
+    measured = "" if student else " (`python benchmarks/learning_cartpole.py`\nmeasures both)"
     return f"""# The lab sheet's transcripts, reproduced
 
 The lab sheet's CartPole-v1 transcripts were made with `--hid 128 128 --gamma 0.999`,
 not with the defaults it states (`--hid 32 32`, γ 0.99). `--preset lab_sheet` gives
-those settings; these are `solutions/` trained with it for 50 epochs, on seeds 0-2
-(`python -m grader.lab_sheet`):
+those settings; these are the reference trained with it for 50 epochs, on seeds 0-2{made}:
 
 {chr(10).join(rows)}
 
@@ -81,8 +84,7 @@ Why the width matters so much for VPG: it takes one Adam step per epoch, and
 Adam's step has a fixed size per parameter. With 128 units per layer that step
 moves the policy about ten times further than with 32, so 50 steps get much
 further. At the stated defaults (32 × 32) VPG ends far lower, as Spinning Up's own
-VPG does, while PPO still learns CartPole-v1 (`python benchmarks/learning_cartpole.py`
-measures both).
+VPG does, while PPO still learns CartPole-v1{measured}.
 """
 
 

@@ -378,6 +378,27 @@ def readme(bands: dict, student_labs=None) -> str:
         else " `feedback.json`: how many wrong implementations the feedback sends to\n"
         "  the function their mistake is in (`python -m grader.feedback`)."
     )
+    # The folders about some labs: a student's copy lists those its handout ships.
+    folders = [
+        (
+            ("ppo", "vpg"),
+            f"- `lab_sheet/`: the lab sheet's CartPole-v1 transcripts, reproduced{sheet}.",
+        ),
+        (
+            ("ppo_mb",),
+            "- `continuous/`: ppo_mb's longer runs on MuJoCo and Box2D tasks, beside other\n"
+            "  labs' (its README.md).",
+        ),
+        (("ppo_mb",), "- `carracing/`: ppo_mb from pixels on CarRacing-v3 (its README.md)."),
+        (
+            LABS,
+            "- `calibration/`: how often the reference fails these checks, and which wrong\n"
+            f"  implementations they catch{calibration}.{feedback}",
+        ),
+    ]
+    folders = "\n".join(
+        text for labs, text in folders if not student or set(labs) & set(student_labs)
+    )
     train_yours = (
         "To train your lab with the reference's settings (seed 0 here):"
         if student
@@ -412,9 +433,7 @@ results/runs/<env>/<lab>/seed0).
   run's table); a submission passes when its score averaged over the grading seeds
   ({", ".join(map(str, SEEDS))}) reaches mean − {Z:g} · sd₋ / √{len(SEEDS)}, where sd₋
   (`sd_below`) is the spread of the seeds below the mean, scaled to estimate the sd.
-- `lab_sheet/`: the lab sheet's CartPole-v1 transcripts, reproduced{sheet}.
-- `calibration/`: how often the reference fails these checks, and which wrong
-  implementations they catch{calibration}.{feedback}
+{folders}
 
 {chr(10).join(rows)}
 {comparisons(bands)}

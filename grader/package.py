@@ -252,6 +252,8 @@ def handout_readme(folder: str, labs) -> str:
     """The students' README.md: docs/handout_README.md, for these labs and this folder."""
     from spinup_lite.algos import get_lab
 
+    from .curves import lab_envs
+
     named = [f"{get_lab(lab).title} (`labs/{lab}.py`)" for lab in labs]
     return HANDOUT_README.read_text().format(
         labs_table=labs_table(labs),
@@ -259,6 +261,7 @@ def handout_readme(folder: str, labs) -> str:
         lab_list=", ".join(named[:-1]) + " and " + named[-1] if len(named) > 1 else named[0],
         folder=folder,
         first=labs[0],
+        env=lab_envs(labs[0])[0],  # the first env it is graded on, whose reference is in results/
         grade=f"python -m grader {grade_flags(labs)}".strip(),
     )
 
@@ -320,8 +323,45 @@ STAFF_HEADER = re.compile(rb"\A(# Course staff:.*\n)(#.*\n)*")
 STAFF_NOTE = re.compile(r"\s*\*Course staff:.*?\*\s*$", re.S)
 
 
+# The results/ folders about some labs only, shipped with any of them: the lab sheet's
+# transcripts are PPO's and VPG's, CarRacing's and the continuous-control runs ppo_mb's.
+RESULTS_OF_LABS = {
+    "results/lab_sheet/": ("ppo", "vpg"),
+    "results/carracing/": ("ppo_mb",),
+    "results/continuous/": ("ppo_mb",),
+}
+
+
+def _lab_sheet_readme() -> str:
+    from .lab_sheet import readme
+
+    return readme(student=True)
+
+
+def _carracing_readme() -> str:
+    from benchmarks import carracing
+
+    return carracing.report_text([carracing.summarise(run) for run in carracing.runs()], True)
+
+
+def _continuous_readme() -> str:
+    from benchmarks import continuous
+
+    return continuous.student_copy((ROOT / "results" / "continuous" / "README.md").read_text())
+
+
+# Their READMEs as the student reads them: the student's commands, no instructor's tool.
+STUDENT_READMES = {
+    "results/lab_sheet/README.md": _lab_sheet_readme,
+    "results/carracing/README.md": _carracing_readme,
+    "results/continuous/README.md": _continuous_readme,
+}
+
+
 def student_copy(name: str, data: bytes) -> bytes:
     """What the handout ships of the tracked file ``name``, whose bytes are ``data``."""
+    if name in STUDENT_READMES:
+        return STUDENT_READMES[name]().encode()
     if name.startswith("labs/") and name.endswith(".py"):
         return STAFF_HEADER.sub(b"", data)
     if name.startswith("notebooks/") and name.endswith(".ipynb"):
@@ -336,6 +376,7 @@ def student_copy(name: str, data: bytes) -> bytes:
 def build_handout(path: Path, labs=DEFAULT_LABS, folder: str = "spinup_lite_lab") -> list[str]:
     # The assignment's labs only: a template of a lab it does not grade is another course.
     others = tuple(f"labs/{lab}.py" for lab in LABS if lab not in labs)
+    others += tuple(f for f, of in RESULTS_OF_LABS.items() if not set(of) & set(labs))
     # results/README.md as the student reads it: their own lab's commands, no instructor's.
     own = ("results/README.md",)
     files = selected(tracked_files(), HANDOUT_FILES, exclude=(*HANDOUT_SECRETS, *others, *own))

@@ -16,6 +16,7 @@ import pytest
 from grader import limits
 from grader.autograder import SECRETS
 from grader.checks import SEALED, what_checks_read
+from grader.curves import lab_envs
 from grader.labs import CHECKS
 from grader.notebook import NOTEBOOKS
 from grader.solution_markers import split_regions
@@ -151,25 +152,42 @@ def _seeded_venv(folder: Path) -> None:
     ours = sysconfig.get_paths()["purelib"]
     (theirs,) = (folder / ".venv" / "lib").glob("python3*/site-packages")
     (theirs / "seeded_from_the_test.pth").write_text(ours + "\n")  # read by site.py at start
+    # What the mpich wheel installs outside site-packages (its library, mpiexec and the
+    # proxies mpiexec starts, for --cpu N), where pip would have put it.
+    from importlib.metadata import files
+
+    for name in files("mpich"):
+        path = Path(os.path.normpath(Path(ours) / name))
+        if not path.is_relative_to(ours):
+            link = folder / ".venv" / path.relative_to(sys.prefix)
+            link.parent.mkdir(parents=True, exist_ok=True)
+            link.symlink_to(path)
+
+
+# Each assignment's handout: the default (lesson 10's two labs), then every other lab alone.
+ASSIGNMENTS = [("ppo", "vpg"), *((lab,) for lab in LABS if lab not in ("ppo", "vpg"))]
 
 
 @pytest.mark.slow
-def test_the_handout_works_on_its_own_from_its_readme(tmp_path):
-    # The archive as a student gets it, in a folder the instructor names: its README's
-    # commands run as written (setup first, then the workflow once the labs are written),
-    # and every path the README or setup.sh names is in it.
+@pytest.mark.parametrize("labs", ASSIGNMENTS, ids="+".join)
+def test_the_handout_works_on_its_own_from_its_readme(tmp_path, labs):
+    # The archive as a student gets it, in a folder the instructor names: the commands of
+    # every README it ships run as written (setup first, then the workflow once the labs
+    # are written), and every path they or setup.sh name is in it.
     from .test_readme_commands import TRAIN_SMALL, readme_commands
 
     out = tmp_path / "dist"
-    run_script("-m", "grader.package", "--out", out, "--handout_folder", "rl_lab", cwd=ROOT,
-               check=0)  # fmt: skip
+    flags = [] if labs == ("ppo", "vpg") else [w for lab in labs for w in ("--lab", lab)]
+    run_script("-m", "grader.package", "--out", out, "--handout_folder", "rl_lab", *flags,
+               cwd=ROOT, check=0)  # fmt: skip
     zipfile.ZipFile(out / "handout.zip").extractall(tmp_path)
     folder = tmp_path / "rl_lab"
     readme = (folder / "README.md").read_text()
     assert "`rl_lab/`" in readme and not (folder / "quickstart.sh").exists()
+    assert sorted(p.stem for p in (folder / "labs").glob("*.py")) == sorted(labs)
     _seeded_venv(folder)
     env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    env.update(MPLBACKEND="Agg", PIP_NO_INPUT="1")
+    env.update(MPLBACKEND="Agg", PIP_NO_INPUT="1", SDL_VIDEODRIVER="dummy")
 
     def run(command: str, check: int | None = 0):
         words = shlex.split(command)
@@ -186,26 +204,39 @@ def test_the_handout_works_on_its_own_from_its_readme(tmp_path):
 
     # The set-up command (bash: an unzip tool may drop the executable bits), then the rest.
     assert "```bash\nbash setup.sh\n```" in readme
-    commands = readme_commands(folder / "README.md")
+    pages = sorted(folder.rglob("*.md"))
+    commands = [c for page in pages for c in readme_commands(page)]
     setup = run("bash setup.sh")
-    assert "ppo/loss_pi/discrete" in setup.stdout and "not written yet" in setup.stdout
-    train = next(c for c in commands if c.startswith("python train.py"))
+    assert f"{labs[0]}/" in setup.stdout and "not written yet" in setup.stdout
+    train = next(c for c in commands if c.startswith("python train.py --env"))
     unfinished = run(train, check=None)
-    assert unfinished.returncode != 0 and "loss_pi_fn" in unfinished.stderr
-    assert not (folder / "data" / "first_exp_ppo").exists()
+    assert unfinished.returncode != 0 and f"labs/{labs[0]}.py is not finished" in unfinished.stderr
+    assert not (folder / "data" / f"first_exp_{labs[0]}").exists()
 
-    for lab in ("ppo", "vpg"):  # the student's work, done
+    for lab in labs:  # the student's work, done
         (folder / "labs" / f"{lab}.py").write_text((ROOT / "solutions" / f"{lab}.py").read_text())
+    placeholders = {
+        "RUN": f"data/first_exp_{labs[0]}/first_exp_{labs[0]}_s0",
+        "REFERENCE": f"results/runs/{lab_envs(labs[0])[0]}/{labs[0]}/seed0",
+    }
     for command in commands:
-        if command.startswith("python train.py"):
-            command += " " + TRAIN_SMALL
-        elif command.startswith("python -m grader") and "--only" not in command:
-            command += " --only numbers"  # the curves train for minutes: tests/test_curves.py
-        run(command)
+        words = [placeholders.get(w, w) for w in shlex.split(command)]
+        if words == ["python", "train.py"]:
+            words.append("--help")  # the tool, named in the text
+        elif words[:2] == ["python", "train.py"]:
+            words += shlex.split(TRAIN_SMALL)
+        elif words[:3] == ["python", "-m", "grader"] and "--only" not in words:
+            words += ["--only", "numbers"]  # the curves train for minutes: tests/test_curves.py
+        run(shlex.join(words))
 
-    named = set(re.findall(r"`([^`\s]*/[^`\s]*)`", readme))
+    named = {p for page in pages for p in re.findall(r"`([^`\s<>]*/[^`\s<>]*)`", page.read_text())}
     named |= set(re.findall(r"(?m)^bash (\S+/\S+\.sh)$", (folder / "setup.sh").read_text()))
-    missing = [p for p in named if not (folder / p).exists() and not (tmp_path / p).exists()]
+    missing = [
+        p
+        for p in named
+        if not any((base / p).exists() for base in (folder, tmp_path, folder / "results"))
+        and not any((page.parent / p).exists() for page in pages)
+    ]
     assert not missing, f"the handout names what it does not hold: {missing}"
 
 
