@@ -228,6 +228,10 @@ def test_the_handout_works_on_its_own_from_its_readme(tmp_path, labs):
         elif words[:3] == ["python", "-m", "grader"] and "--only" not in words:
             words += ["--only", "numbers"]  # the curves train for minutes: tests/test_curves.py
         run(shlex.join(words))
+    # The lab done as the reference does it: every check the handout grades, passed.
+    report = json.loads((folder / "data" / "grader" / "results.json").read_text())
+    assert {t["name"].split("/")[0] for t in report["tests"]} == set(labs)
+    assert report["score"] == sum(t["max_score"] for t in report["tests"]) > 0
 
     named = {p for page in pages for p in re.findall(r"`([^`\s<>]*/[^`\s<>]*)`", page.read_text())}
     named |= set(re.findall(r"(?m)^bash (\S+/\S+\.sh)$", (folder / "setup.sh").read_text()))
