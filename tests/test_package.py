@@ -227,7 +227,15 @@ def test_the_handout_works_on_its_own_from_its_readme(tmp_path, labs):
             words += shlex.split(TRAIN_SMALL)
         elif words[:3] == ["python", "-m", "grader"] and "--only" not in words:
             words += ["--only", "numbers"]  # the curves train for minutes: tests/test_curves.py
-        run(shlex.join(words))
+        ran = run(shlex.join(words))
+        if words[:3] == ["python", "-m", "grader"]:
+            graded = ran.stdout
+    # As the README says, the local report names each hidden check, its points and its test.
+    assert "names each one below its lab's score, with its points and what it tests" in readme
+    for c in CHECKS:
+        if c.lab in labs and c.visibility == "hidden":
+            named_there = f"hidden, graded by the autograder: {c.name} ({c.points:g} points): "
+            assert named_there + c.description() in graded, c.name
     # The lab done as the reference does it: every check the handout grades, passed.
     report = json.loads((folder / "data" / "grader" / "results.json").read_text())
     assert {t["name"].split("/")[0] for t in report["tests"]} == set(labs)
