@@ -20,11 +20,12 @@ import shutil
 import sys
 import typing
 from dataclasses import dataclass
+from types import ModuleType
 
 from spinup_lite.actor_critic import ACTIVATIONS
 from spinup_lite.algos import LABS, get_lab, train
 from spinup_lite.algos.common import epoch_layout
-from spinup_lite.algos.lab import LabContractError, LoopSettings, described
+from spinup_lite.algos.lab import Lab, LabContractError, LoopSettings, described
 from spinup_lite.algos.resume import saved_epochs
 from spinup_lite.cli import add_bool_flag
 from spinup_lite.envs import VECTOR_MODES, UnknownEnvError, make_env, resolve_env_id
@@ -264,13 +265,39 @@ def completed_epochs(output_dir: str) -> int:
         return 0
 
 
-def check_before_start(args):
+@dataclass
+class Start:
+    """What a run starts from, resolved once from the command line: the lab, the settings
+    the command line gives it, the implementation (the student's module, or the
+    reference), and the run's folder. The rest of the start is handed this."""
+
+    lab: Lab
+    settings: dict
+    impl: ModuleType
+    output_dir: str
+
+
+def prepare(args) -> Start:
+    """The run's :class:`Start`, after every check that can fail fast, before any process
+    starts or any file is written (:func:`check_before_start`). In a process that
+    ``mpi_fork`` started, the parent has made those checks and said what it had to say:
+    the lab and its code are only looked up."""
+    lab = get_lab(args.algo)
+    settings = given_settings(args, lab)
+    if os.environ.get("SPINUP_LITE_IN_MPI") == "1":
+        args.env = resolve_env_id(args.env, quiet=True)
+        impl = load_impl(args.algo, args.impl)
+    else:
+        impl = check_before_start(args, lab, settings)
+    return Start(lab, settings, impl, run_dir(args))
+
+
+def check_before_start(args, lab: Lab, settings: dict) -> ModuleType:
     """Every check that can fail fast, before any process starts or any file is written.
 
     Returns the loaded implementation.
     """
-    lab = get_lab(args.algo)
-    others = other_labs_flags(args)
+    others = other_labs_flags(args, lab)
     if others:  # --clip_ratio with --algo acktr: a typo, or a flag meant for another lab
         own = [f"--{flag_of(name)}" for name in lab.setting_fields()]
         sys.exit(
@@ -278,7 +305,7 @@ def check_before_start(args):
             f"{', '.join(own)}"
         )
     try:  # a number out of its range (--epochs 0, --gamma 1.5)
-        lab.resolve(given_settings(args))
+        lab.resolve(settings)
     except (TypeError, ValueError) as exc:
         sys.exit(f"error: {exc}")
     if args.num_envs is None:
@@ -307,7 +334,7 @@ def check_before_start(args):
         impl = load_impl(args.algo, args.impl)
     except ImplError as exc:
         sys.exit(f"error: {exc}")
-    todo = unfinished(args.algo, impl)
+    todo = unfinished(lab, impl)
     if todo:
         sys.exit(unfinished_message(impl, todo, args.algo))
     out = run_dir(args)
@@ -333,32 +360,31 @@ def check_before_start(args):
     return impl
 
 
-def given_settings(args) -> dict:
-    """The settings of the chosen lab that the command line gives (a preset's included)."""
+def given_settings(args, lab: Lab) -> dict:
+    """The settings of ``lab`` that the command line gives (a preset's included)."""
     given = vars(args)
-    own = get_lab(args.algo).setting_fields()
-    return {name: given[flag_of(name)] for name in own if flag_of(name) in given}
+    return {name: given[flag_of(name)] for name in lab.setting_fields() if flag_of(name) in given}
 
 
-def other_labs_flags(args) -> list[str]:
-    """The flags given that are settings of other labs, not of the chosen one."""
-    given, own = vars(args), get_lab(args.algo).setting_fields()
+def other_labs_flags(args, lab: Lab) -> list[str]:
+    """The flags given that are settings of other labs, not of ``lab``."""
+    given, own = vars(args), lab.setting_fields()
     return [
         row.flag for row in setting_rows() if row.name not in own and flag_of(row.name) in given
     ]
 
 
-def algo_kwargs(args) -> dict:
+def algo_kwargs(args, start: Start) -> dict:
     """The arguments of :func:`spinup_lite.algos.train` for this run."""
     return dict(
-        given_settings(args),
+        start.settings,
         env_id=args.env,
         activation=args.act,
         seed=args.seed,
         num_envs=args.num_envs,
         vector=args.vector,
         preprocess=args.preprocess,
-        output_dir=run_dir(args),
+        output_dir=start.output_dir,
         resume=args.resume,
         progress=args.progress,
         tensorboard=args.tensorboard,
@@ -447,19 +473,13 @@ def parse_args(argv=None):
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    if os.environ.get("SPINUP_LITE_IN_MPI") == "1":
-        # A worker started by mpi_fork: the parent has checked everything and printed
-        # any notice already.
-        args.env = resolve_env_id(args.env, quiet=True)
-        impl = load_impl(args.algo, args.impl)
-    else:
-        impl = check_before_start(args)
+    start = prepare(args)
     mpi_fork(args.cpu)
     root = proc_id() == 0
 
-    out = run_dir(args)
+    out, impl = start.output_dir, start.impl
     try:
-        train(get_lab(args.algo), impl, **algo_kwargs(args))
+        train(start.lab, impl, **algo_kwargs(args, start))
     except KeyboardInterrupt:
         if root:
             n = completed_epochs(out)

@@ -62,14 +62,15 @@ def display_path(path) -> str:
         return str(path)
 
 
-def unfinished(algo: str, module: ModuleType) -> list[str]:
-    """The lab functions of ``module`` whose body still raises ``NotImplementedError``
-    (the TODO that tools/make_labs.py leaves), read from its source without running it."""
+def unfinished(lab, module: ModuleType) -> list[str]:
+    """The functions of ``lab`` (a :class:`~spinup_lite.algos.lab.Lab`, or its name) whose
+    body in ``module`` still raises ``NotImplementedError`` (the TODO that
+    tools/make_labs.py leaves), read from its source without running it."""
     try:
         tree = ast.parse(Path(module.__file__).read_text())
     except (OSError, SyntaxError, TypeError):
         return []
-    functions = get_lab(algo).functions
+    functions = (get_lab(lab) if isinstance(lab, str) else lab).functions
     todo = set()
     for node in tree.body:
         if isinstance(node, ast.FunctionDef) and node.name in functions:

@@ -315,7 +315,7 @@ def test_every_bool_setting_of_every_lab_takes_every_spelling(lab, name, default
     base = ["--env", "Pendulum-v1", "--algo", lab, "--exp_name", "x"]
 
     def trained_with(*flags):  # what the training loop gets
-        given = train.algo_kwargs(train.parse_args([*base, *flags]))
+        given = train.given_settings(train.parse_args([*base, *flags]), get_lab(lab))
         return get_lab(lab).resolve({k: v for k, v in given.items() if k == name})[name]
 
     assert trained_with() is default

@@ -242,7 +242,8 @@ def test_a_lab_may_have_its_own_defaults_for_the_loop_and_the_network(monkeypatc
     base = ["--env", "CartPole-v1", "--exp_name", "x"]
 
     def trained_with(algo, *flags):
-        given = train_script.algo_kwargs(train_script.parse_args([*base, "--algo", algo, *flags]))
+        args = train_script.parse_args([*base, "--algo", algo, *flags])
+        given = train_script.given_settings(args, LABS[algo])
         s = LABS[algo].resolve({k: v for k, v in given.items() if k in Own.__dataclass_fields__})
         return s["steps_per_epoch"], s["norm_obs"], s["hidden_sizes"], s["init"], s["lam"]
 
