@@ -19,7 +19,6 @@ import argparse
 import json
 import os
 import pwd
-import shutil
 import sys
 import tempfile
 import zipfile
@@ -30,7 +29,16 @@ from spinup_lite.algos import get_lab
 from . import curves
 from .autograder import UNSEALED
 from .curves import describe
-from .grade import DEFAULT_LABS, HANDOUT, LABS, grade, pictures_folder, table, write_reports
+from .grade import (
+    DEFAULT_LABS,
+    HANDOUT,
+    LABS,
+    grade,
+    move_reports,
+    pictures_folder,
+    table,
+    write_reports,
+)
 from .limits import MIN_WORKER_MB
 from .notebook import NOTEBOOKS
 from .sandbox import SANDBOX
@@ -242,16 +250,8 @@ def grade_sealed_here(path: Path, labs: list[str], only: str | None, out: Path) 
         except RuntimeError as exc:  # this machine gives no namespaces
             print(f"error: {exc} (--unsealed)", file=sys.stderr)
             return 2
-        out.parent.mkdir(parents=True, exist_ok=True)
         report = json.loads((staging / "results.json").read_text())
-        shutil.copyfile(staging / "results.json", out)
-        shutil.copyfile(staging / "results_summary.json", out.with_name(f"{out.stem}_summary.json"))
-        if pictures_folder(str(staging / "results.json")).is_dir():
-            shutil.copytree(
-                pictures_folder(str(staging / "results.json")),
-                pictures_folder(str(out)),
-                dirs_exist_ok=True,
-            )
+        move_reports(staging / "results.json", out, keep=True)
     width = max(len(t["name"]) for t in report["tests"])
     for t in report["tests"]:
         said = t["output"].splitlines()[0] if t["output"] else ""

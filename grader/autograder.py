@@ -325,64 +325,63 @@ def grade_submission(root: Path, results: Path) -> int:
     sealed = os.geteuid() == 0
     tmp = tempfile.mkdtemp(prefix="autograder_")
     out = str(results / "results.json")
-    held = contextlib.ExitStack()  # the student's account, until its processes are killed
-    try:
-        submission = Path(tmp) / "submission"
-        copy_tree(root / "submission", submission)
-        if sealed:
-            account = held.enter_context(student_account(config.get("user", STUDENT)))
-            seal(SOURCE, results)
-            home = Path(tmp) / "home"
-            home.mkdir()
-            give_to(Path(tmp), account)
-            check_imports_are_sealed(account.pw_uid)
-            SANDBOX.user, SANDBOX.home = account.pw_name, str(home)
-            # What the gradebook asks to hide when it runs this from a repository.
-            SANDBOX.hide = tuple(filter(None, os.environ.get(limits.HIDE_ENV, "").split(":")))
-        else:
-            results.mkdir(parents=True, exist_ok=True)
-        note = how_sealed(sealed)
-        print(note, flush=True)
-        parts: list = []  # the last report written, after each part
-
-        def on_part(part) -> None:
-            parts[:] = [part]
-            write_reports(part, out, note)
-            # Where the time goes, part by part, in the log an instructor reads.
-            done = sum(g.result.message != NOT_YET for g in part)
-            print(
-                f"results.json written at {time.monotonic() - started:.0f} s: "
-                f"{done} of {len(part)} checks graded",
-                flush=True,
-            )
-
+    # The student's account is this grading's until its processes and files are gone.
+    with contextlib.ExitStack() as held:
         try:
-            graded = grade(
-                lab_folder(submission, labs),
-                labs,
-                config.get("only"),
-                say=lambda line: print(line, flush=True),
-                deadline=deadline,
-                on_part=on_part,
-            )
-        except Exception as exc:
-            if not parts:
-                raise
-            traceback.print_exc()  # for the instructor; the student keeps the parts graded
-            graded = parts[0]
-            note += (
-                f" The grading stopped early ({type(exc).__name__}): the checks marked not "
-                "graded were not run; tell your instructor."
-            )
-        finally:
+            submission = Path(tmp) / "submission"
+            copy_tree(root / "submission", submission)
             if sealed:
-                kill_user_processes(account.pw_uid)
-            held.close()
-        write_reports(graded, out, note)
-        print(f"Wrote {out} ({time.monotonic() - started:.0f} s)")
-    finally:  # after the report: what student code left in tmp cannot stop it
-        held.close()
-        remove_tree(tmp)
+                account = held.enter_context(student_account(config.get("user", STUDENT)))
+                seal(SOURCE, results)
+                home = Path(tmp) / "home"
+                home.mkdir()
+                give_to(Path(tmp), account)
+                check_imports_are_sealed(account.pw_uid)
+                SANDBOX.user, SANDBOX.home = account.pw_name, str(home)
+                # What the gradebook asks to hide when it runs this from a repository.
+                SANDBOX.hide = tuple(filter(None, os.environ.get(limits.HIDE_ENV, "").split(":")))
+            else:
+                results.mkdir(parents=True, exist_ok=True)
+            note = how_sealed(sealed)
+            print(note, flush=True)
+            parts: list = []  # the last report written, after each part
+
+            def on_part(part) -> None:
+                parts[:] = [part]
+                write_reports(part, out, note)
+                # Where the time goes, part by part, in the log an instructor reads.
+                done = sum(g.result.message != NOT_YET for g in part)
+                print(
+                    f"results.json written at {time.monotonic() - started:.0f} s: "
+                    f"{done} of {len(part)} checks graded",
+                    flush=True,
+                )
+
+            try:
+                graded = grade(
+                    lab_folder(submission, labs),
+                    labs,
+                    config.get("only"),
+                    say=lambda line: print(line, flush=True),
+                    deadline=deadline,
+                    on_part=on_part,
+                )
+            except Exception as exc:
+                if not parts:
+                    raise
+                traceback.print_exc()  # for the instructor; the student keeps the parts graded
+                graded = parts[0]
+                note += (
+                    f" The grading stopped early ({type(exc).__name__}): the checks marked not "
+                    "graded were not run; tell your instructor."
+                )
+            finally:
+                if sealed:
+                    kill_user_processes(account.pw_uid)
+            write_reports(graded, out, note)
+            print(f"Wrote {out} ({time.monotonic() - started:.0f} s)")
+        finally:  # after the report: what student code left in tmp cannot stop it
+            remove_tree(tmp)
     return 0
 
 

@@ -588,11 +588,12 @@ def grade_curves(
         lab, _, env_id = name.split("/")
         band = bands["labs"][lab][env_id]
         runs = [result for _, result in pairs]
-        verdicts[name] = Result(*judge(lab, env_id, runs, band), picture=picture(name, pairs, band))
+        drawn = picture(lab, env_id, pairs, band)
+        verdicts[name] = Result(*judge(lab, env_id, runs, band), picture=drawn)
     return verdicts
 
 
-def picture(name: str, pairs: list[tuple[dict, dict]], band: dict) -> bytes | None:
+def picture(lab: str, env_id: str, pairs: list[tuple[dict, dict]], band: dict) -> bytes | None:
     """The check's PNG (grader/curve_picture.py), from the runs that the grader played;
     None where none was (every run failed before its snapshots were played)."""
     played = {
@@ -602,8 +603,9 @@ def picture(name: str, pairs: list[tuple[dict, dict]], band: dict) -> bytes | No
     }
     if not played:
         return None
-    lab, _, env_id = name.split("/")
-    return curve_picture.draw(name, evaluation(lab, env_id)["epochs"], played, band)
+    return curve_picture.draw(
+        check_name(lab, env_id), evaluation(lab, env_id)["epochs"], played, band
+    )
 
 
 def describe(job: dict, result: dict) -> str:

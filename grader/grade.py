@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -101,23 +102,25 @@ def judge_numbers(lab: str, checks, results: dict, expected: dict, mistakes: dic
             result = Result(False, f"your outputs hold no {exc}")
         except Exception as exc:  # noqa: BLE001 - a malformed output must not stop grading
             result = Result(False, f"could not read your outputs ({type(exc).__name__})")
-        named = not result.passed and check.visibility == "visible"
         if result.passed and sealed_twins(check):
             result = judge_on_sealed_twins(check, results, expected) or result
-        graded.append((Graded(check, result), named))
-    # Where the difference starts, then (last: it ends the message) the known mistake.
-    pointed = where_it_differs(lab, [g for g, _ in graded], results)
-    return [
-        Graded(
-            g.check,
-            replace(
-                g.result, message=g.result.message + name_the_mistake(g.check, results, mistakes)
-            ),
-        )
-        if named
-        else g
-        for g, (_, named) in zip(pointed, graded)
-    ]
+        graded.append(Graded(check, result))
+    where = where_it_differs(lab, graded)
+    return [explained(g, where, results, mistakes) for g in graded]
+
+
+def explained(g: Graded, where: str, results: dict, mistakes: dict) -> Graded:
+    """``g``, if it is a visible check that failed on the handout's batch, with what can be
+    said of its failure: where the difference starts (``where``, for a check of
+    update_rule that returned), then, last, the known mistake its outputs are."""
+    if g.result.passed or g.check.visibility != "visible" or g.result.message == SEALED_ONLY:
+        return g
+    returned = all((results.get(t) or {}).get("outputs") is not None for t in g.check.tasks)
+    said = g.result.message
+    if where and returned and function_of(g.check) == "update_rule":
+        said += where
+    said += name_the_mistake(g.check, results, mistakes)
+    return Graded(g.check, replace(g.result, message=said))
 
 
 # The student function each kind of task calls (a task of kind "function" or "returns"
@@ -139,43 +142,27 @@ def function_of(check: Check) -> str | None:
     return found.pop() if len(found) == 1 else None
 
 
-def where_it_differs(lab: str, graded: list[Graded], results: dict) -> list[Graded]:
-    """``graded``, each visible check of ``update_rule`` that failed on what it returned
-    (not on an error) told where the difference starts: the first of the lab's functions
-    that update_rule builds on (in the order the lab declares them, the order of the
-    algorithm's steps) whose own checks failed, or, when every one of them was judged and
-    passed, update_rule itself."""
+def where_it_differs(lab: str, graded: list[Graded]) -> str:
+    """The sentence that tells a failed update check where the difference starts: the
+    first of the lab's functions that update_rule builds on (in the order the lab declares
+    them, the order of the algorithm's steps) whose own checks failed, or, when every one
+    of them was judged and passed, update_rule itself; "" when neither can be said."""
     building_blocks = [f for f in get_lab(lab).functions if f != "update_rule"]
     judged = {function_of(g.check) for g in graded}
     failed = {function_of(g.check) for g in graded if not g.result.passed}
     first = next((f for f in building_blocks if f in failed), None)
     if first:
-        where = (
+        return (
             " The first of your functions that differs from the reference, in the order "
             f"of the algorithm's steps, is {first} (its own checks fail): fix it first."
         )
-    elif judged >= set(building_blocks):
-        where = (
+    if judged >= set(building_blocks):
+        return (
             f" Your {', '.join(building_blocks)} pass their own checks: the difference is "
             "in update_rule itself (what it hands them, the order it calls them in, or its "
             "own steps)."
         )
-    else:
-        return graded
-
-    def returned(check) -> bool:
-        return all((results.get(t) or {}).get("outputs") is not None for t in check.tasks)
-
-    return [
-        Graded(g.check, replace(g.result, message=g.result.message + where))
-        if not g.result.passed
-        and g.check.visibility == "visible"
-        and function_of(g.check) == "update_rule"
-        and g.result.message != SEALED_ONLY
-        and returned(g.check)
-        else g
-        for g in graded
-    ]
+    return ""
 
 
 def sealed_twins(check: Check) -> list[str]:
@@ -473,25 +460,48 @@ def left_out(lab: str, graded_names: set) -> str:
     return "; ".join(parts)
 
 
-def pictures_folder(out: str) -> Path:
-    """Where :func:`write_reports` puts the curve checks' PNGs: ``<out's stem>_curves/``."""
-    return Path(out).with_name(Path(out).stem + "_curves")
+def report_files(out) -> tuple[Path, Path, Path]:
+    """What :func:`write_reports` writes for ``out``: results.json itself, its summary
+    (``<stem>_summary.json``) and the folder of the curve checks' PNGs (``<stem>_curves/``)."""
+    out = Path(out)
+    return out, out.with_name(out.stem + "_summary.json"), out.with_name(out.stem + "_curves")
+
+
+def pictures_folder(out) -> Path:
+    return report_files(out)[2]
+
+
+def move_reports(src, dst, keep: bool = False) -> None:
+    """The reports written for ``src`` put where they would be for ``dst``, moved (copied
+    with ``keep``); results.json last, since it being there means the grading is done. A
+    picture folder already at ``dst`` is replaced, so no picture of an older grading stays."""
+    (src_json, *src_rest), (dst_json, *dst_rest) = report_files(src), report_files(dst)
+    Path(dst_json).parent.mkdir(parents=True, exist_ok=True)
+    for a, b in [*zip(src_rest, dst_rest), (src_json, dst_json)]:
+        if b.is_dir():
+            shutil.rmtree(b)
+        if a.is_dir() and keep:
+            shutil.copytree(a, b)
+        elif a.exists():
+            (shutil.copyfile if keep else os.replace)(a, b)
 
 
 def write_reports(graded: list[Graded], out: str, note: str | None = None) -> None:
     """results.json (Gradescope's) and its summary at ``out``, each replaced whole: a reader,
     or a grading killed while writing, sees the old report or the new one; each curve
-    check's picture in :func:`pictures_folder`, as ``<lab>_<env>.png``."""
-    os.makedirs(os.path.dirname(os.path.abspath(out)), exist_ok=True)
+    check's picture in :func:`pictures_folder`, as ``<lab>_<env>.png`` (the folder holds
+    this report's pictures only)."""
+    results, summary_path, pictures = report_files(out)
+    results.parent.mkdir(parents=True, exist_ok=True)
+    if pictures.is_dir():
+        shutil.rmtree(pictures)
     for g in graded:
         if g.result.picture:
-            folder = pictures_folder(out)
-            folder.mkdir(exist_ok=True)
+            pictures.mkdir(exist_ok=True)
             lab, _, env_id = g.check.name.split("/")
-            (folder / f"{lab}_{env_id}.png").write_bytes(g.result.picture)
-    summary_path = Path(out).with_name(Path(out).stem + "_summary.json")
+            (pictures / f"{lab}_{env_id}.png").write_bytes(g.result.picture)
     for path, report in (
-        (Path(out), gradescope_json(graded, note)),
+        (results, gradescope_json(graded, note)),
         (summary_path, summary(graded)),
     ):
         partial = path.with_name(path.name + ".part")

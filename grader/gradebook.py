@@ -27,7 +27,6 @@ import csv
 import functools
 import json
 import os
-import shutil
 import stat
 import subprocess
 import sys
@@ -40,7 +39,7 @@ from pathlib import Path
 from . import limits
 from .__main__ import add_sandbox_flags, configure_sandbox, submission_folder
 from .autograder import UNSEALED, seal_secrets
-from .grade import DEFAULT_LABS, LABS, grade, write_reports
+from .grade import DEFAULT_LABS, LABS, grade, move_reports, write_reports
 from .sandbox import ROOT, copy_tree, remove_tree
 
 # A gradebook's limit for one submission: ten times what the slowest assignment takes, so
@@ -66,9 +65,7 @@ def grade_one(entry: str, out: str, labs: list[str], only: str | None, sandbox: 
                 graded = grade(folder, labs, only=only)
                 write_reports(graded, str(staging / "results.json"), f"Graded {UNSEALED}.")
         folder = Path(out) / name
-        folder.mkdir(parents=True, exist_ok=True)
-        os.replace(staging / "results_summary.json", folder / "results_summary.json")
-        os.replace(staging / "results.json", folder / "results.json")  # last: it means "done"
+        move_reports(staging / "results.json", folder / "results.json")
         staging.rmdir()
         return {"name": name, "summary": json.loads((folder / "results_summary.json").read_text())}
     except Exception as exc:  # noqa: BLE001 - one submission must never stop the others
@@ -120,7 +117,7 @@ def grade_sealed(folder: Path, labs, only, submissions: Path, out: Path, staging
     """Grade the lab files in ``folder`` as Gradescope would: the autograder from
     :func:`sealed_source`, run as root on a copy, student code as an unprivileged user in
     namespaces where the repository's folders and the other submissions are empty
-    (:func:`hidden`); its results.json and summary go to ``staging``."""
+    (:func:`hidden`); its reports (``grade.report_files``) go to ``staging``."""
     if not limits.pid_namespaces():
         raise RuntimeError(
             "this machine gives the grader no namespaces (unshare), so it cannot hide this "
@@ -142,9 +139,7 @@ def grade_sealed(folder: Path, labs, only, submissions: Path, out: Path, staging
             check=True,
             timeout=SUBMISSION_LIMIT_S + 300,
         )
-        staging.mkdir(parents=True, exist_ok=True)
-        for name in ("results.json", "results_summary.json"):
-            shutil.copyfile(root / "results" / name, staging / name)
+        move_reports(root / "results" / "results.json", staging / "results.json", keep=True)
     finally:
         remove_tree(root)
 

@@ -57,6 +57,16 @@ SOLUTIONS = curves.ROOT / "solutions"
 MACHINE = REPRODUCED_ON  # results/machine.json
 
 
+# The folders of results/ about some labs only (the handout ships each with any of them):
+# the lab sheet's transcripts are PPO's and VPG's, CarRacing's and the continuous-control
+# runs ppo_mb's.
+RESULTS_OF_LABS = {
+    "lab_sheet": ("ppo", "vpg"),
+    "continuous": ("ppo_mb",),
+    "carracing": ("ppo_mb",),
+}
+
+
 def run_dir(env_id: str, lab: str, seed: int) -> Path:
     return RESULTS / "runs" / env_id / lab / f"seed{seed}"
 
@@ -378,26 +388,19 @@ def readme(bands: dict, student_labs=None) -> str:
         else " `feedback.json`: how many wrong implementations the feedback sends to\n"
         "  the function their mistake is in (`python -m grader.feedback`)."
     )
-    # The folders about some labs: a student's copy lists those its handout ships.
-    folders = [
-        (
-            ("ppo", "vpg"),
-            f"- `lab_sheet/`: the lab sheet's CartPole-v1 transcripts, reproduced{sheet}.",
-        ),
-        (
-            ("ppo_mb",),
-            "- `continuous/`: ppo_mb's longer runs on MuJoCo and Box2D tasks, beside other\n"
-            "  labs' (its README.md).",
-        ),
-        (("ppo_mb",), "- `carracing/`: ppo_mb from pixels on CarRacing-v3 (its README.md)."),
-        (
-            LABS,
-            "- `calibration/`: how often the reference fails these checks, and which wrong\n"
-            f"  implementations they catch{calibration}.{feedback}",
-        ),
-    ]
+    # A student's copy lists the folders about some labs only where its handout ships them.
+    folders = {
+        "lab_sheet": f"- `lab_sheet/`: the lab sheet's CartPole-v1 transcripts, reproduced{sheet}.",
+        "continuous": "- `continuous/`: ppo_mb's longer runs on MuJoCo and Box2D tasks, beside "
+        "other\n  labs' (its README.md).",
+        "carracing": "- `carracing/`: ppo_mb from pixels on CarRacing-v3 (its README.md).",
+        "calibration": "- `calibration/`: how often the reference fails these checks, and which "
+        f"wrong\n  implementations they catch{calibration}.{feedback}",
+    }
     folders = "\n".join(
-        text for labs, text in folders if not student or set(labs) & set(student_labs)
+        text
+        for name, text in folders.items()
+        if not student or set(RESULTS_OF_LABS.get(name, LABS)) & set(student_labs)
     )
     train_yours = (
         "To train your lab with the reference's settings (seed 0 here):"

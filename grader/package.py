@@ -323,45 +323,39 @@ STAFF_HEADER = re.compile(rb"\A(# Course staff:.*\n)(#.*\n)*")
 STAFF_NOTE = re.compile(r"\s*\*Course staff:.*?\*\s*$", re.S)
 
 
-# The results/ folders about some labs only, shipped with any of them: the lab sheet's
-# transcripts are PPO's and VPG's, CarRacing's and the continuous-control runs ppo_mb's.
-RESULTS_OF_LABS = {
-    "results/lab_sheet/": ("ppo", "vpg"),
-    "results/carracing/": ("ppo_mb",),
-    "results/continuous/": ("ppo_mb",),
-}
-
-
-def _lab_sheet_readme() -> str:
+def _lab_sheet_readme(labs) -> str:
     from .lab_sheet import readme
 
     return readme(student=True)
 
 
-def _carracing_readme() -> str:
+def _carracing_readme(labs) -> str:
     from benchmarks import carracing
 
     return carracing.report_text([carracing.summarise(run) for run in carracing.runs()], True)
 
 
-def _continuous_readme() -> str:
+def _continuous_readme(labs) -> str:
     from benchmarks import continuous
 
     return continuous.student_copy((ROOT / "results" / "continuous" / "README.md").read_text())
 
 
-# Their READMEs as the student reads them: the student's commands, no instructor's tool.
+# results/'s READMEs as the student reads them, for the assignment's ``labs``: the student's
+# commands, no instructor's tool.
 STUDENT_READMES = {
+    "results/README.md": student_results_readme,
     "results/lab_sheet/README.md": _lab_sheet_readme,
     "results/carracing/README.md": _carracing_readme,
     "results/continuous/README.md": _continuous_readme,
 }
 
 
-def student_copy(name: str, data: bytes) -> bytes:
-    """What the handout ships of the tracked file ``name``, whose bytes are ``data``."""
+def student_copy(name: str, data: bytes, labs=DEFAULT_LABS) -> bytes:
+    """What the handout of ``labs`` ships of the tracked file ``name``, whose bytes are
+    ``data``."""
     if name in STUDENT_READMES:
-        return STUDENT_READMES[name]().encode()
+        return STUDENT_READMES[name](labs).encode()
     if name.startswith("labs/") and name.endswith(".py"):
         return STAFF_HEADER.sub(b"", data)
     if name.startswith("notebooks/") and name.endswith(".ipynb"):
@@ -376,15 +370,17 @@ def student_copy(name: str, data: bytes) -> bytes:
 def build_handout(path: Path, labs=DEFAULT_LABS, folder: str = "spinup_lite_lab") -> list[str]:
     # The assignment's labs only: a template of a lab it does not grade is another course.
     others = tuple(f"labs/{lab}.py" for lab in LABS if lab not in labs)
-    others += tuple(f for f, of in RESULTS_OF_LABS.items() if not set(of) & set(labs))
-    # results/README.md as the student reads it: their own lab's commands, no instructor's.
-    own = ("results/README.md",)
-    files = selected(tracked_files(), HANDOUT_FILES, exclude=(*HANDOUT_SECRETS, *others, *own))
+    from .make_results import RESULTS_OF_LABS
+
+    others += tuple(
+        f"results/{name}/" for name, of in RESULTS_OF_LABS.items() if not set(of) & set(labs)
+    )
+    files = selected(tracked_files(), HANDOUT_FILES, exclude=(*HANDOUT_SECRETS, *others))
     with zipfile.ZipFile(path, "w") as z:
         for f in files:
-            add(z, f"{folder}/{f}", student_copy(f, (ROOT / f).read_bytes()), f.endswith(".sh"))
+            data = student_copy(f, (ROOT / f).read_bytes(), labs)
+            add(z, f"{folder}/{f}", data, f.endswith(".sh"))
         add(z, f"{folder}/README.md", handout_readme(folder, labs))
-        add(z, f"{folder}/results/README.md", student_results_readme(labs))
         add(z, f"{folder}/setup.sh", HANDOUT_SETUP.format(grade_flags=grade_flags(labs)), True)
         add(z, f"{folder}/grader/data/expected.json", json.dumps(visible_expected()))
         add(z, f"{folder}/{HANDOUT_MARKER}", json.dumps({"visible_only": True}))

@@ -377,3 +377,27 @@ def test_the_pictures_of_a_big_assignment_keep_results_json_under_a_megabyte():
     shown = [t for t in json.loads(report)["tests"] if t.get("output_format") == "html"]
     assert 10 <= len(shown) < len(graded)  # the first ones, until the budget is spent
     assert all("&lt;b&gt;&amp;" in t["output"] for t in shown)
+
+
+def test_the_pictures_go_with_their_report_and_none_outlives_it(tmp_path):
+    """Where a grading's reports are moved or copied (the gradebook's folder per student, a
+    sealed grading's staging), its pictures go too; a report never keeps a picture of an
+    earlier grading (a regrade with --only numbers, say)."""
+    from grader.checks import Result
+    from grader.grade import Graded, move_reports, pictures_folder, report_files, write_reports
+
+    check = CURVE_CHECKS[0]
+    lab, _, env_id = check.name.split("/")
+    staging = tmp_path / ".alice.partial" / "results.json"
+    write_reports([Graded(check, Result(True, "ok", picture=b"png"))], str(staging))
+    out = tmp_path / "alice" / "results.json"
+    move_reports(staging, out)
+    staging.parent.rmdir()  # nothing of the report is left behind
+    assert (pictures_folder(out) / f"{lab}_{env_id}.png").read_bytes() == b"png"
+    write_reports([Graded(check, Result(False, "not run"))], str(out))
+    assert not pictures_folder(out).exists()
+    write_reports([Graded(check, Result(True, "ok", picture=b"new"))], str(staging))
+    copy = tmp_path / "copy" / "r.json"
+    move_reports(staging, copy, keep=True)
+    assert all(p.exists() for p in report_files(staging) + report_files(copy))
+    assert (pictures_folder(copy) / f"{lab}_{env_id}.png").read_bytes() == b"new"
