@@ -382,7 +382,8 @@ def build_handout(path: Path, labs=DEFAULT_LABS, folder: str = "spinup_lite_lab"
             add(z, f"{folder}/{f}", data, f.endswith(".sh"))
         add(z, f"{folder}/README.md", handout_readme(folder, labs))
         add(z, f"{folder}/setup.sh", HANDOUT_SETUP.format(grade_flags=grade_flags(labs)), True)
-        add(z, f"{folder}/grader/data/expected.json", json.dumps(visible_expected()))
+        expected = json.dumps(visible_expected(), sort_keys=True)  # as make_expected writes it
+        add(z, f"{folder}/grader/data/expected.json", expected)
         add(z, f"{folder}/{HANDOUT_MARKER}", json.dumps({"visible_only": True}))
     return files
 

@@ -123,6 +123,17 @@ def leaves(tree: dict, path=()) -> set:
     return out
 
 
+def test_the_handout_is_the_same_whichever_process_builds_it(tmp_path):
+    # Two builds, two interpreters (each with its own hash seed, so its own set order):
+    # every file of the handout, the cut-down expected values included, is the same.
+    built = []
+    for n in (1, 2):
+        run_script("-m", "grader.package", "--out", tmp_path / str(n), cwd=ROOT, check=0)
+        with zipfile.ZipFile(tmp_path / str(n) / "handout.zip") as z:
+            built.append({name: z.read(name) for name in z.namelist()})
+    assert built[0] == built[1]
+
+
 def test_the_handout_grades_its_visible_checks_locally(archives, tmp_path):
     archives["handout"].extractall(tmp_path)
     lab = tmp_path / "spinup_lite_lab"
