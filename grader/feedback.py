@@ -68,6 +68,14 @@ def pointed_at(graded) -> set[str]:
     return found
 
 
+def graded_mutant(name: str, mutant_results: dict[str, dict]) -> list:
+    """Every numbers check of mutant ``name``'s lab judged on its runs (:func:`mutant_runs`),
+    as grade() grades the numbers: the checks, then their requires."""
+    lab = MUTANTS[name][0]
+    checks = [c for c in CHECKS if c.lab == lab]
+    return with_requirements(judge_worker(lab, checks, mutant_results[name]))
+
+
 def measure(mutant_results: dict[str, dict]) -> dict:
     """Per lab, from every mutant's worker results: how many mutants' feedback names the
     function of their mistake (``named``), and which do not (with that function); and of
@@ -76,8 +84,7 @@ def measure(mutant_results: dict[str, dict]) -> dict:
     out: dict = {}
     for name in sorted(MUTANTS):
         lab = MUTANTS[name][0]
-        checks = [c for c in CHECKS if c.lab == lab]
-        graded = with_requirements(judge_worker(lab, checks, mutant_results[name]))
+        graded = graded_mutant(name, mutant_results)
         function = mistake_function(name)
         entry = out.setdefault(
             lab,
@@ -96,6 +103,20 @@ def measure(mutant_results: dict[str, dict]) -> dict:
     return out
 
 
+def mutant_runs(folder: Path) -> dict[str, dict]:
+    """``{mutant: {task id: result}}``: every mutant, written out under ``folder``, run on all
+    of its lab's tasks, as a worker hands them back (``run_many``), side by side."""
+    from .implementations import materialise
+    from .labs import TASKS
+    from .make_expected import run_all
+
+    jobs = {}
+    for name, (lab, *_) in MUTANTS.items():
+        path = materialise(name, folder / name) / f"{lab}.py"
+        jobs[name] = (lab, str(path), list(TASKS[lab].values()))
+    return run_all(jobs)
+
+
 def main(argv=None) -> int:
     import argparse
     import tempfile
@@ -104,22 +125,8 @@ def main(argv=None) -> int:
         prog="python -m grader.feedback", description=__doc__.splitlines()[0]
     ).parse_args(argv)
 
-    from .implementations import materialise
-    from .labs import TASKS
-    from .make_expected import run_all
-
     with tempfile.TemporaryDirectory() as tmp:
-        results = run_all(
-            {
-                name: (
-                    lab,
-                    str(materialise(name, Path(tmp) / name) / f"{lab}.py"),
-                    list(TASKS[lab].values()),
-                )
-                for name, (lab, *_) in MUTANTS.items()
-            }
-        )
-    record = measure(results)
+        record = measure(mutant_runs(Path(tmp)))
     OUT.write_text(json.dumps(record, indent=1, sort_keys=True) + "\n")
     total = sum(e["mutants"] for e in record.values())
     hits = sum(e["named"] for e in record.values())

@@ -12,6 +12,7 @@ import torch
 
 from grader.checks import NUMBERS_POINTS
 from grader.curves import CURVE_CHECKS
+from grader.feedback import graded_mutant
 from grader.grade import (
     ALL_CHECKS,
     DEFAULT_LABS,
@@ -19,10 +20,8 @@ from grader.grade import (
     SEALED_ONLY,
     grade,
     gradescope_json,
-    judge_worker,
     public_message,
     summary,
-    with_requirements,
 )
 from grader.implementations import materialise
 from grader.labs import CHECKS, TASKS
@@ -67,24 +66,15 @@ on_the_mutant_runs = pytest.mark.xdist_group("mutant_runs")
 @pytest.fixture(scope="session")
 def mutant_results(tmp_path_factory) -> dict[str, dict]:
     """``{mutant: {task id: result}}``, as a worker hands them back (``run_many``)."""
-    from grader.make_expected import run_all
+    from grader.feedback import mutant_runs
 
-    tmp = tmp_path_factory.mktemp("mutants")
-    return run_all(
-        {
-            name: (lab, str(materialise(name, tmp / name) / f"{lab}.py"), list(TASKS[lab].values()))
-            for name, (lab, *_) in MUTANTS.items()
-        }
-    )
+    return mutant_runs(tmp_path_factory.mktemp("mutants"))
 
 
 @on_the_mutant_runs
 @pytest.mark.parametrize("name", sorted(MUST_CATCH))
 def test_each_mutant_loses_points_where_it_should(name, mutant_results):
-    lab = MUTANTS[name][0]
-    # As grade() grades the numbers: every check of the lab, then their requires.
-    checks = [c for c in CHECKS if c.lab == lab]
-    graded = with_requirements(judge_worker(lab, checks, mutant_results[name]))
+    graded = graded_mutant(name, mutant_results)
     failed = {g.check.name for g in graded if not g.result.passed}
     assert MUST_CATCH[name] <= failed, f"{name} slipped through: failed only {failed}"
     # The feedback names this mutant's own mistake, or none: never another's.
@@ -92,12 +82,6 @@ def test_each_mutant_loses_points_where_it_should(name, mutant_results):
     for g in graded:
         said = public_message(g).partition("exactly what code with this mistake gives: ")[2]
         assert said in ("", own), (g.check.name, said)
-
-
-def graded_mutant(name: str, mutant_results) -> list:
-    """Every numbers check of mutant ``name``'s lab, as grade() judges them."""
-    lab = MUTANTS[name][0]
-    return judge_worker(lab, [c for c in CHECKS if c.lab == lab], mutant_results[name])
 
 
 @on_the_mutant_runs
