@@ -63,8 +63,7 @@ class Heartbeat:
         so_far = now - self.phase_start
         if self.phase == "collecting":
             rate = self.done / so_far if so_far > 0 else 0.0
-            left = (self.total - self.done) / rate if rate > 0 else float("nan")
-            eta = f", about {left:.0f} s to go" if rate > 0 else ""
+            eta = f", about {(self.total - self.done) / rate:.0f} s to go" if rate > 0 else ""
             return (
                 f"  epoch {self.epoch}: collecting, {self.done} of {self.total} steps "
                 f"({rate:.0f} steps/s{eta})"

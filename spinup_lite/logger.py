@@ -83,7 +83,8 @@ class EpochLogger:
             path = os.path.join(output_dir, "progress.txt")
             if resume and os.path.isfile(path):
                 with open(path) as f:
-                    self.headers = f.readline().rstrip("\n").split("\t") or None
+                    header = f.readline().rstrip("\n")
+                self.headers = header.split("\t") if header else None
             self.output_file = open(path, "a" if resume else "w")  # noqa: SIM115
         if self.is_root and progress == "bar" and not quiet:
             from tqdm import tqdm

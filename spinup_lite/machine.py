@@ -7,7 +7,6 @@ lists the machines the committed runs reproduce on.
 
 from __future__ import annotations
 
-import contextlib
 import json
 import platform
 from pathlib import Path
@@ -17,29 +16,25 @@ SAME_MACHINE = ("cpu", "arch", "torch", "torch_cpu_capability")
 REPRODUCED_ON = Path(__file__).resolve().parents[1] / "results" / "machine.json"
 
 
-def cpu_flags() -> set[str]:
+def cpuinfo(*keys: str) -> str:
+    """The value of /proc/cpuinfo's first line that starts with one of ``keys`` ("" where
+    there is none, or no /proc/cpuinfo)."""
     try:
-        text = Path("/proc/cpuinfo").read_text()
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
     except OSError:
-        return set()
-    line = next((ln for ln in text.splitlines() if ln.startswith(("flags", "Features"))), "")
-    return set(line.split(":", 1)[-1].split())
+        return ""
+    return next((ln.partition(":")[2].strip() for ln in lines if ln.startswith(keys)), "")
+
+
+def cpu_flags() -> set[str]:
+    return set(cpuinfo("flags", "Features").split())
 
 
 def machine() -> dict:
     """What a measurement was made on: the CPU, its vector extensions, torch's kernels."""
     import torch  # here: reading results/machine.json needs no torch
 
-    model = ""
-    with contextlib.suppress(OSError):
-        model = next(
-            (
-                ln.split(":", 1)[1].strip()
-                for ln in Path("/proc/cpuinfo").read_text().splitlines()
-                if ln.startswith("model name")
-            ),
-            "",
-        )
+    model = cpuinfo("model name")
     flags = cpu_flags()
     return {
         "cpu": model or platform.processor() or platform.machine(),
