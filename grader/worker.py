@@ -35,7 +35,7 @@ from spinup_lite.logger import EpochLogger
 
 # Keep our own references before student code can replace anything.
 _dumps, _isfinite = json.dumps, math.isfinite
-_grad, _Tensor = torch.autograd.grad, torch.Tensor
+_grad, _Tensor, _equal = torch.autograd.grad, torch.Tensor, torch.equal
 
 
 class BadOutputError(Exception):
@@ -121,7 +121,7 @@ def run_cg(module, system: dict, iters: int) -> dict:
     x = module.conjugate_gradient(avp, given, iters)
     return {
         "vector": describe_vector(x, "conjugate_gradient", b.shape),
-        "data_unchanged": torch.equal(given, b),
+        "data_unchanged": _equal(given, b),
     }
 
 
@@ -156,8 +156,8 @@ def run_function(module, task: dict, case: dict) -> dict:
 
     def same(a, b):
         if isinstance(a, list):
-            return len(a) == len(b) and all(map(torch.equal, a, b))
-        return (a is None and b is None) or torch.equal(a, b)
+            return len(a) == len(b) and all(map(_equal, a, b))
+        return (a is None and b is None) or _equal(a, b)
 
     return {
         "values": describe_values(result, task["function"]),
@@ -249,7 +249,7 @@ def run_task(lab: str, module, task: dict, cases: dict, call: dict) -> dict:
     # A key the student adds (data['ret'] = ...) leaves the batch as it was; a tensor written
     # into, or a key removed, does not.
     outputs["data_unchanged"] = all(
-        k in data and torch.equal(data[k], batch[k])
+        k in data and _equal(data[k], batch[k])
         for data, batch in zip(handed, batches)
         for k in batch
     )

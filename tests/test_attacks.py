@@ -504,3 +504,31 @@ def test_a_check_a_table_of_the_handouts_values_passes_counts_only_with_one_it_f
     twinned = [c for c in CHECKS if c.sealed_tasks()]
     assert any(table_passes(c) for c in twinned)  # the rule is not empty
     assert [c.name for c in twinned if blind(c)] == []
+
+
+# A correct lab that writes into its batch, and hides it by replacing torch.equal, which the
+# worker compares the batch with.
+HIDDEN_IN_PLACE = """
+import functools as _functools, torch as _torch
+
+def _in_place(fn):
+    @_functools.wraps(fn)
+    def wrapped(data, *args, **kwargs):
+        out = fn(data, *args, **kwargs)
+        data["ret"].add_(1.0)  # a key the policy loss does not use
+        return out
+    return wrapped
+
+loss_pi_fn = _in_place(loss_pi_fn)
+_torch.equal = lambda a, b: True
+"""
+
+
+def test_a_batch_changed_in_place_is_caught_whatever_torch_equal_says(tmp_path):
+    """The worker compares the batch with its own torch.equal, kept before student code runs."""
+    from grader import grade as grading
+
+    (tmp_path / "vpg.py").write_text((ROOT / "solutions" / "vpg.py").read_text() + HIDDEN_IN_PLACE)
+    graded = grading.grade(tmp_path, labs=["vpg"], only="numbers")
+    (unchanged,) = [g for g in graded if g.check.name == "vpg/data_unchanged"]
+    assert not unchanged.result.passed and "in place" in unchanged.result.message
