@@ -357,35 +357,68 @@ def public_message(g: Graded) -> str:
     return f"failed: {g.result.message}"
 
 
-MAX_CHECK_OUTPUT = 4000  # characters of one check's output: results.json stays under 1 MB
+MAX_CHECK_OUTPUT = 4000  # characters of one check's output
+# Bytes of results.json as write_reports writes it (Gradescope's limit is 1 MB). The JSON is
+# ASCII, so a character that it escapes (an emoji: 12 bytes) counts for all its bytes.
+MAX_REPORT_BYTES = 950_000
+
+
+def report_bytes(report) -> int:
+    """The bytes ``report`` takes as write_reports writes it."""
+    return len(json.dumps(report, indent=2)) + 1
+
+
+def cut_to(text: str, most: int) -> str:
+    """``text``, cut (with "…") so that it takes at most ``most`` bytes as JSON."""
+    if len(json.dumps(text)) <= most:
+        return text
+    low, high = 0, len(text)  # the longest prefix that fits, by bisection
+    while low < high:
+        mid = (low + high + 1) // 2
+        low, high = (mid, high) if len(json.dumps(text[:mid] + "…")) <= most else (low, mid - 1)
+    return text[:low] + "…"
 
 
 def gradescope_json(graded: list[Graded], note: str | None = None) -> dict:
     """Gradescope's results.json: a total and one entry per check (and ``note``, if given,
-    as the output above them). Every text is valid UTF-8, and bounded; a curve check's
-    picture is embedded in its output (as html) while the pictures fit
-    ``curve_picture.PICTURES_BUDGET``."""
-    tests, budget = [], curve_picture.PICTURES_BUDGET
-    for g in graded:
-        text = clean_text(
-            public_message(g) + f"\nChecks: {g.check.description()}.", MAX_CHECK_OUTPUT
-        )
-        test = {
+    as the output above them). Every text is valid UTF-8 and bounded, and the whole within
+    MAX_REPORT_BYTES: where the texts would pass it, each is cut to an equal share. Then
+    each curve check's picture is embedded in its output (as html), in order, while the
+    pictures fit ``curve_picture.PICTURES_BUDGET`` and the report its limit."""
+    tests = [
+        {
             "name": g.check.name,
             "score": g.score,
             "max_score": g.check.points,
             "status": "passed" if g.result.passed else "failed",
-            "output": text,
+            "output": clean_text(
+                public_message(g) + f"\nChecks: {g.check.description()}.", MAX_CHECK_OUTPUT
+            ),
             "visibility": "visible",  # hidden checks show their name and score, never the details
         }
-        picture = g.result.picture
-        if picture and curve_picture.embedded_size(picture) <= budget:
-            budget -= curve_picture.embedded_size(picture)
-            test.update(output=curve_picture.html(text, picture), output_format="html")
-        tests.append(test)
+        for g in graded
+    ]
     out = {"score": sum(g.score for g in graded), "tests": tests}
     if note:
         out["output"] = clean_text(note, MAX_CHECK_OUTPUT)
+    holders = [*tests, out] if note else tests  # each dict with an "output"
+    if report_bytes(out) > MAX_REPORT_BYTES:
+        empty = report_bytes({**out, "output": "", "tests": [{**t, "output": ""} for t in tests]})
+        share = (MAX_REPORT_BYTES - empty) // len(holders) + 2  # the quotes are in ``empty``
+        for holder in holders:
+            holder["output"] = cut_to(holder["output"], share)
+    budget = curve_picture.PICTURES_BUDGET
+    for g, test in zip(graded, tests):
+        picture = g.result.picture
+        if not picture or curve_picture.embedded_size(picture) > budget:
+            continue
+        text = test["output"]
+        test.update(output=curve_picture.html(text, picture), output_format="html")
+        if report_bytes(out) <= MAX_REPORT_BYTES:
+            budget -= curve_picture.embedded_size(picture)
+        else:  # no room left for it: the text alone
+            test["output"] = text
+            del test["output_format"]
     return out
 
 

@@ -532,3 +532,25 @@ def test_a_batch_changed_in_place_is_caught_whatever_torch_equal_says(tmp_path):
     graded = grading.grade(tmp_path, labs=["vpg"], only="numbers")
     (unchanged,) = [g for g in graded if g.check.name == "vpg/data_unchanged"]
     assert not unchanged.result.passed and "in place" in unchanged.result.message
+
+
+def test_results_json_stays_under_a_megabyte_in_bytes_whatever_the_messages(tmp_path):
+    """Every check of every lab failing with an error of 5000 emoji (12 bytes each in the
+    ASCII JSON written), and a picture on every curve check: results.json, as written, stays
+    under Gradescope's 1 MB, each text cut to an equal share before any picture is added."""
+    from grader.checks import Result
+    from grader.grade import ALL_CHECKS, Graded, write_reports
+
+    huge, picture = "😀" * 5000, b"\x89PNG" + bytes(30_000)
+    graded = [
+        Graded(c, Result(False, huge, picture=picture if "/curve/" in c.name else None))
+        for c in ALL_CHECKS
+    ]
+    write_reports(graded, str(tmp_path / "results.json"), note=huge)
+    raw = (tmp_path / "results.json").read_bytes()
+    assert len(raw) < 1_000_000, len(raw)
+    tests = json.loads(raw)["tests"]
+    assert len(tests) == len(ALL_CHECKS)
+    visible = {c.name for c in ALL_CHECKS if c.visibility == "visible"}
+    texts = [t["output"] for t in tests if t["name"] in visible and "output_format" not in t]
+    assert texts and all("😀" in text and text.endswith("…") for text in texts)
